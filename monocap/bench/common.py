@@ -1,0 +1,125 @@
+"""Shared benchmark pieces: data loading per PROTOCOLS.md, a parallel runner, table printing."""
+from __future__ import annotations
+
+import os
+import platform
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterable, Sequence
+
+import numpy as np
+
+from ..io.paths import shared_data_dir
+from ..skeleton import convert
+
+__all__ = ["Sequence3D", "cmu_walk35", "cmu_jump_13_11", "h36m_test_sequences", "parallel_map", "print_table",
+           "machine_line", "require_data"]
+
+
+@dataclass
+class Sequence3D:
+    """A ground-truth 3D sequence ``poses`` (T, 17, 3) metres h36m17, Y-up world unless ``up_axis`` says."""
+
+    name: str
+    group: str
+    poses: np.ndarray
+    up_axis: str = "y"
+    cameras: tuple = ()        # real cameras (Human3.6M) to project through, else simulated
+
+
+def require_data(sub: str) -> Path:
+    root = shared_data_dir()
+    if root is None or not (root / sub).exists():
+        raise SystemExit(f"benchmark data not found: {sub!r} under the shared data folder "
+                         f"(set MONOCAP_DATA to the folder that holds cmu/ and h36m/)")
+    return root / sub
+
+
+def cmu_walk35() -> list[Sequence3D]:
+    """All subject-35 walks in cmu/bvh (23 trials), 120 -> 30 Hz, h36m17 (PROTOCOLS.md)."""
+    from ..io.bvh import read_bvh
+    d = require_data("cmu/bvh")
+    out = []
+    for f in sorted(d.glob("35_*.bvh")):
+        mo = read_bvh(f).resample(30.0).convert("h36m17")
+        out.append(Sequence3D(f.stem, "walk35", mo.poses_3d))
+    return out
+
+
+def cmu_jump_13_11() -> list[Sequence3D]:
+    """CMU 13_11 (forward jump) = cmu/positions/train/jumping/jumping_1.npz, 30 Hz, h36m17."""
+    f = require_data("cmu/positions/train/jumping/jumping_1.npz")
+    z = np.load(f)
+    P = convert(z["positions"].astype(np.float64)[::4], "cmu38", "h36m17")[0]
+    return [Sequence3D("13_11", "jump", P)]
+
+
+H36M_TABLE_ACTIONS = {"walk": "Walking", "dir.": "Directions", "pose": "Posing", "photo": "Photo"}
+
+
+def h36m_test_sequences(actions: dict[str, str] = H36M_TABLE_ACTIONS) -> list[Sequence3D]:
+    """S9/S11 sequences of the given actions with their 4 real cameras (Z-up world, metres)."""
+    from ..io.videopose3d import h36m_sequences, load_h36m_3d, load_h36m_cameras
+    d = require_data("h36m")
+    data = load_h36m_3d(d / "data_3d_h36m.npz")
+    cams = load_h36m_cameras(d / "cameras.h5")
+    out = []
+    for col, action in actions.items():
+        for subj, name, poses in h36m_sequences(data, ["S9", "S11"], [action]):
+            P = convert(poses, "h36m32", "h36m17")[0]
+            out.append(Sequence3D(f"{subj}/{name}", f"h36m {col}", P, up_axis="z",
+                                  cameras=tuple(cams[subj][k] for k in range(4))))
+    return out
+
+
+def _call(args):
+    fn, item = args
+    return fn(item)
+
+
+def parallel_map(fn: Callable, items: Sequence, workers: int | None = None, progress: str | None = None) -> list:
+    """``[fn(x) for x in items]`` on a process pool (``workers`` defaults to the CPU count),
+    printing progress to stderr."""
+    workers = workers or os.cpu_count() or 1
+    out = []
+    if workers <= 1 or len(items) <= 1:
+        it: Iterable = map(fn, items)
+    else:
+        ex = ProcessPoolExecutor(workers)
+        it = ex.map(_call, [(fn, x) for x in items], chunksize=max(1, len(items) // (8 * workers)))
+    for k, r in enumerate(it, 1):
+        out.append(r)
+        if progress:
+            print(f"\r{progress}: {k}/{len(items)}", end="", file=sys.stderr, flush=True)
+    if progress:
+        print(file=sys.stderr)
+    if workers > 1 and len(items) > 1:
+        ex.shutdown()
+    return out
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        if np.isnan(v):
+            return "-"
+        return f"{v:.2f}"
+    return str(v)
+
+
+def print_table(title: str, header: Sequence[str], rows: Sequence[Sequence], file=None) -> str:
+    """A GitHub-markdown table; returns the text and prints it."""
+    cells = [[_fmt(c) for c in r] for r in rows]
+    widths = [max(len(h), *(len(r[i]) for r in cells)) for i, h in enumerate(header)]
+    lines = [f"### {title}", "", "| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |",
+             "|" + "|".join("-" * (w + 2) for w in widths) + "|"]
+    lines += ["| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |" for r in cells]
+    text = "\n".join(lines) + "\n"
+    print(text, file=file or sys.stdout, flush=True)
+    return text
+
+
+def machine_line() -> str:
+    return (f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, "
+            f"Python {platform.python_version()}, numpy {np.__version__}").replace("  ", " ")

@@ -1,0 +1,143 @@
+"""``monocap bench kcs``: the KCS row of thesis Table 4.2, two trivial baselines, noise/occlusion, scaling.
+
+Protocol (../shared/PROTOCOLS.md): CMU walk35 (all 23 subject-35 walks) and jump 13_11 at 30 Hz,
+each seen by ``--paths`` simulated weak-perspective camera paths (seeds 0..paths-1; random
+azimuth, elevation U(-10, 30) deg, azimuth drift U(-0.2, 0.2) deg/frame, person 200 px tall);
+Human3.6M S9/S11 Walking/Directions/Posing/Photo through their 4 real cameras (full perspective
+with distortion).  Metric: PA-MPJPE (mm, proper rotations), mean over frames per sequence, mean
+over sequences and paths per column (Human3.6M: mean over subjects, takes and cameras).
+"""
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+
+import numpy as np
+
+from ..metrics import pa_mpjpe
+from ..methods import reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose
+from ..simulate import corrupt_keypoints, simulate_observations
+from ..skeleton import get_skeleton
+from .common import (cmu_jump_13_11, cmu_walk35, h36m_test_sequences, machine_line, parallel_map, print_table)
+
+#: Thesis Table 4.2 (3D error = PA-MPJPE, mm).
+THESIS_KCS = {"walk35": 18.94, "jump": 36.50, "h36m walk": 74.44, "h36m dir.": 80.83,
+              "h36m pose": 109.28, "h36m photo": 101.76, "h36m mean": 91.58}
+THESIS_41 = {"walk35": 11.22, "jump": 45.49, "h36m walk": 71.54, "h36m dir.": 110.36, "h36m pose": 135.87,
+             "h36m photo": 124.52, "h36m mean": 110.57}
+COLUMNS = ["walk35", "jump", "h36m walk", "h36m dir.", "h36m pose", "h36m photo", "h36m mean"]
+
+METHODS = {
+    "KCS (monocap)": lambda W, sk, m: reconstruct_kcs(W, sk, m),
+    "KCS literal Alg. 2 (no bone step)": lambda W, sk, m: reconstruct_kcs(W, sk, m, bone_step=False),
+    "baseline: mean pose aligned": lambda W, sk, m: reconstruct_mean_pose(W, sk, m),
+    "baseline: mean-pose depth, fitted x/y": lambda W, sk, m: reconstruct_mean_depth(W, sk, m),
+}
+CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(noise_pct=0.0, occlusion=0.1),
+              "noise 5%": dict(noise_pct=5.0, occlusion=0.0)}
+
+
+def _task(item):
+    seq, view, cond = item
+    sk = get_skeleton("h36m17")
+    c = CONDITIONS[cond]
+    if seq.cameras:
+        cam = seq.cameras[view]
+        clean = cam.project(seq.poses)
+        W, m = corrupt_keypoints(clean, seed=view, **c)
+    else:
+        obs = simulate_observations(seq.poses, sk, seed=view, up_axis=seq.up_axis, **c)
+        W, m = obs.keypoints_2d, obs.confidence
+    out = {"group": seq.group, "name": seq.name, "view": view, "cond": cond, "frames": len(seq.poses)}
+    for label, fn in METHODS.items():
+        t0 = time.perf_counter()
+        r = fn(W, sk, m)
+        dt = time.perf_counter() - t0
+        out[label] = (float(pa_mpjpe(r.poses_3d, seq.poses).mean()), dt)
+    return out
+
+
+def run(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="monocap bench kcs", description=__doc__.splitlines()[0])
+    ap.add_argument("--paths", type=int, default=20, help="simulated camera paths (seeds 0..N-1) per CMU sequence")
+    ap.add_argument("--conditions", default=",".join(CONDITIONS), help="comma list of: " + ", ".join(CONDITIONS))
+    ap.add_argument("--no-h36m", action="store_true", help="skip the Human3.6M columns")
+    ap.add_argument("--quick", action="store_true", help="3 walks, 2 paths, clean only, Human3.6M S9 walking only")
+    ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ap.add_argument("--scaling", action="store_true", help="also time 100 / 1000 / 10000 frames")
+    args = ap.parse_args(argv)
+    conds = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    for c in conds:
+        if c not in CONDITIONS:
+            ap.error(f"unknown condition {c!r}; choose from {', '.join(CONDITIONS)}")
+    cmd = "monocap bench kcs " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
+    print(f"# monocap bench kcs\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths 0..{args.paths - 1} "
+          f"(CMU); Human3.6M cameras 0..3, noise/occlusion seed = camera index  \n{machine_line()}\n")
+
+    walks = cmu_walk35()
+    jump = cmu_jump_13_11()
+    h36m = [] if args.no_h36m else h36m_test_sequences()
+    paths = args.paths
+    if args.quick:
+        walks, paths, conds = walks[:3], min(paths, 2), ["clean"]
+        h36m = [s for s in h36m if s.group == "h36m walk" and s.name.startswith("S9/")][:1]
+    items = [(s, v, c) for c in conds for s in walks + jump for v in range(paths)]
+    items += [(s, v, c) for c in conds for s in h36m for v in range(4)]
+    t0 = time.perf_counter()
+    results = parallel_map(_task, items, args.workers, progress="kcs bench")
+    wall = time.perf_counter() - t0
+
+    for cond in conds:
+        rows = []
+        for label in METHODS:
+            row = [label]
+            for col in COLUMNS:
+                if col == "h36m mean":
+                    vals = [np.mean([r[label][0] for r in results if r["cond"] == cond and r["group"] == g])
+                            for g in COLUMNS[2:6] if any(r["group"] == g and r["cond"] == cond for r in results)]
+                    v = float(np.mean(vals)) if len(vals) == 4 else float("nan")
+                else:
+                    sel = [r[label][0] for r in results if r["cond"] == cond and r["group"] == col]
+                    v = float(np.mean(sel)) if sel else float("nan")
+                row.append(v)
+            rows.append(row)
+        rows.append(["thesis KCS (Table 4.2)"] + [THESIS_KCS[c] for c in COLUMNS])
+        rows.append(["thesis 4.1 (Table 4.2)"] + [THESIS_41[c] for c in COLUMNS])
+        print_table(f"PA-MPJPE (mm), {cond}", ["method"] + COLUMNS, rows)
+
+    # runtime per sequence
+    rows = []
+    for label in METHODS:
+        sel = [r for r in results if r["cond"] == "clean"] or results
+        dts = np.array([r[label][1] for r in sel])
+        frames = np.array([r["frames"] for r in sel])
+        rows.append([label, float(dts.mean()), float(frames.sum() / dts.sum())])
+    print_table("runtime", ["method", "s per sequence", "frames per s"], rows)
+    print(f"mean frames per sequence: {np.mean([r['frames'] for r in results]):.0f}; "
+          f"{len(results)} runs in {wall:.0f} s wall\n")
+
+    if args.scaling:
+        scaling()
+    return 0
+
+
+def scaling(frames=(100, 1000, 10000), seed: int = 0) -> None:
+    """KCS runtime against sequence length (the embedded walk tiled, one simulated camera)."""
+    from ..io.npz import load_monocap_npz
+    from importlib import resources
+    sk = get_skeleton("h36m17")
+    with resources.as_file(resources.files("monocap.data").joinpath("cmu_35_01_walk.npz")) as p:
+        P = load_monocap_npz(p)["poses_3d"]
+    rows = []
+    for T in frames:
+        reps = int(np.ceil(T / len(P)))
+        seq = np.concatenate([P if k % 2 == 0 else P[::-1] for k in range(reps)])[:T]
+        obs = simulate_observations(seq, sk, seed=seed)
+        t0 = time.perf_counter()
+        r = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
+        dt = time.perf_counter() - t0
+        rows.append([T, dt, T / dt, r.diagnostics["iterations"], float(pa_mpjpe(r.poses_3d, seq).mean())])
+    print_table(f"KCS runtime vs frames (17 joints, seed {seed})", ["frames", "seconds", "frames per s",
+                                                                    "iterations", "PA-MPJPE mm"], rows)

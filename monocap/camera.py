@@ -1,0 +1,188 @@
+"""Camera models: weak-perspective projection and estimation, full perspective projection.
+
+A weak-perspective camera is ``K = s * [r1; r2]`` ``(..., 2, 3)`` (scale times the first two rows
+of a rotation) plus an image translation ``t`` ``(..., 2)``: ``x_2d = K x_3d + t``.  Points are
+rows, so ``points_2d = poses @ K^T + t``.
+
+Estimation follows thesis Sec. 4.1.2 / 4.2.4: closed-form start from the pseudo-inverse
+(Eq. 4.10), scale (Eq. 4.11), SVD orthonormalisation, then the constrained least-squares problem
+Eq. 4.9/4.50 with the weak-perspective constraints Eqs. 4.15-4.17 (4.52-4.53) enforced exactly by
+parametrising ``K = s P R(w)`` and a few Gauss-Newton steps on (w, s); the optional flip
+regulariser Eq. 4.12 pulls each camera towards its temporal neighbours.  Everything is
+vectorised over frames.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .geometry import orthonormalize_rows
+
+__all__ = ["weak_perspective_project", "estimate_weak_perspective", "camera_scale",
+           "camera_rotation", "perspective_project", "world_to_camera"]
+
+
+def weak_perspective_project(poses: np.ndarray, cameras: np.ndarray, translation: np.ndarray | None = None) -> np.ndarray:
+    """``(..., J, 3)`` poses through ``(..., 2, 3)`` cameras (+ ``(..., 2)`` translation) -> ``(..., J, 2)``."""
+    poses = np.asarray(poses, dtype=np.float64)
+    cameras = np.asarray(cameras, dtype=np.float64)
+    if poses.shape[-1] != 3 or cameras.shape[-2:] != (2, 3):
+        raise ValueError(f"weak_perspective_project: poses (..., J, 3) and cameras (..., 2, 3) expected, "
+                         f"got {poses.shape} and {cameras.shape}")
+    out = poses @ np.swapaxes(cameras, -1, -2)
+    if translation is not None:
+        out = out + np.asarray(translation, dtype=np.float64)[..., None, :]
+    return out
+
+
+def camera_scale(cameras: np.ndarray) -> np.ndarray:
+    """Scale ``s`` ``(...)`` of weak-perspective cameras: RMS norm of the two rows.
+
+    (Eq. 4.11 as printed has a factor 1/2 outside the root; ``sqrt((|k1|^2 + |k2|^2) / 2)`` is the
+    value that makes ``K / s`` have unit rows.)
+    """
+    K = np.asarray(cameras, dtype=np.float64)
+    return np.sqrt((K ** 2).sum((-1, -2)) / 2.0)
+
+
+def camera_rotation(cameras: np.ndarray) -> np.ndarray:
+    """Full rotations ``(..., 3, 3)`` completing the orthonormalised camera rows (r3 = r1 x r2)."""
+    R2 = orthonormalize_rows(np.asarray(cameras, dtype=np.float64))
+    return np.concatenate([R2, np.cross(R2[..., 0, :], R2[..., 1, :])[..., None, :]], axis=-2)
+
+
+def _skew(v):
+    z = np.zeros(v.shape[:-1])
+    return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1),
+                     np.stack([v[..., 2], z, -v[..., 0]], -1),
+                     np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
+
+
+def _expm_so3(w):
+    th = np.linalg.norm(w, axis=-1)[..., None, None]
+    K = _skew(w)
+    small = th < 1e-12
+    th_ = np.where(small, 1.0, th)
+    A = np.where(small, 1.0, np.sin(th_) / th_)
+    B = np.where(small, 0.5, (1 - np.cos(th_)) / th_ ** 2)
+    return np.eye(3) + A * K + B * (K @ K)
+
+
+def estimate_weak_perspective(points_2d: np.ndarray, poses_3d: np.ndarray, mask: np.ndarray | None = None, *,
+                              iterations: int = 8, gamma: float = 0.0, reference: np.ndarray | None = None,
+                              init: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares weak-perspective cameras for known 3D poses, per frame (Eqs. 4.9-4.17).
+
+    Args:
+        points_2d: ``(T, J, 2)`` observations.
+        poses_3d: ``(T, J, 3)`` or ``(J, 3)`` 3D poses (any translation).
+        mask: ``(T, J)`` weights (0 = missing joint), default all ones.
+        gamma: flip regulariser weight (Eq. 4.12), relative to the data term per joint;
+            penalises ``gamma^2 * J * ||K_t - reference_t||_F^2``.
+        reference: ``(T, 2, 3)`` cameras to stay close to (default: the mean of the temporal
+            neighbours of the unregularised estimate).
+        init: ``(T, 2, 3)`` start cameras instead of the closed-form start (keeps the side of a
+            depth flip chosen earlier).
+    Returns:
+        cameras ``(T, 2, 3)`` satisfying Eqs. 4.16-4.17 exactly, translations ``(T, 2)``.
+    """
+    W = np.asarray(points_2d, dtype=np.float64)
+    X = np.asarray(poses_3d, dtype=np.float64)
+    if W.ndim != 3 or W.shape[-1] != 2:
+        raise ValueError(f"points_2d must be (T, J, 2), got {W.shape}")
+    T, J, _ = W.shape
+    X = np.broadcast_to(X, (T, J, 3)) if X.ndim == 2 else X
+    if X.shape != (T, J, 3):
+        raise ValueError(f"poses_3d must be (T, {J}, 3) or ({J}, 3), got {X.shape}")
+    m = np.ones((T, J)) if mask is None else np.asarray(mask, dtype=np.float64)
+    msum = np.maximum(m.sum(-1), 1e-12)[:, None, None]
+    muW = (m[..., None] * W).sum(1, keepdims=True) / msum
+    muX = (m[..., None] * X).sum(1, keepdims=True) / msum
+    Wc, Xc = W - muW, X - muX
+    mw = m[..., None]
+
+    if init is None:
+        # Eq. 4.10: K = W X^+ (weighted normal equations), then scale + SVD orthonormalisation.
+        XtX = np.swapaxes(Xc * mw, 1, 2) @ Xc + 1e-9 * np.eye(3)
+        XtW = np.swapaxes(Xc * mw, 1, 2) @ Wc
+        K0 = np.swapaxes(np.linalg.solve(XtX, XtW), 1, 2)
+        s = camera_scale(K0)
+    else:
+        K0 = np.asarray(init, dtype=np.float64)
+        s = camera_scale(K0)
+    R = camera_rotation(K0)
+    ref = None if reference is None else np.asarray(reference, dtype=np.float64)
+    lam = gamma ** 2 * J
+
+    for it in range(iterations):
+        if gamma > 0 and ref is None and it == 2:
+            Kc = s[:, None, None] * R[:, :2]
+            ref = Kc.copy()
+            ref[1:-1] = 0.5 * (Kc[:-2] + Kc[2:])
+            ref[0], ref[-1] = Kc[1] if T > 1 else Kc[0], Kc[-2] if T > 1 else Kc[-1]
+        # Residual r_j = Wc_j - s P R x_j; Jacobian wrt (w, s) with R <- R exp([w]x).
+        Y = Xc @ np.swapaxes(R, 1, 2)                    # (T, J, 3) = R x_j
+        pred = s[:, None, None] * Y[..., :2]
+        r = (Wc - pred) * np.sqrt(mw)
+        # d(R exp([w]) x)/dw = -R [x]x ; first two rows, times s
+        Jw = -s[:, None, None, None] * np.einsum("tab,tjbc->tjac", R[:, :2], _skew(Xc))   # (T, J, 2, 3)
+        Js = Y[..., :2, None]                                                            # (T, J, 2, 1)
+        Jac = np.concatenate([Jw, Js], -1) * np.sqrt(mw)[..., None]                      # (T, J, 2, 4)
+        Jac = Jac.reshape(T, 2 * J, 4)
+        H = np.swapaxes(Jac, 1, 2) @ Jac
+        g = np.swapaxes(Jac, 1, 2) @ r.reshape(T, 2 * J, 1)
+        if gamma > 0 and ref is not None:
+            K = s[:, None, None] * R[:, :2]
+            dK_dw = s[:, None, None, None] * np.einsum("tab,kbc->tack", R[:, :2], _skew(np.eye(3)))  # (T,2,3,3)
+            dK_ds = R[:, :2][..., None]
+            JK = np.concatenate([dK_dw, dK_ds], -1).reshape(T, 6, 4)
+            rK = (ref - K).reshape(T, 6, 1)
+            H = H + lam * np.swapaxes(JK, 1, 2) @ JK
+            g = g + lam * np.swapaxes(JK, 1, 2) @ rK
+        H = H + 1e-9 * np.eye(4)
+        delta = np.linalg.solve(H, g)[..., 0]
+        R = R @ _expm_so3(delta[:, :3])
+        s = s + delta[:, 3]
+        if np.abs(delta).max() < 1e-10:
+            break
+    # a negative scale is the same camera with two rows negated (a rotation by pi about the view axis)
+    neg = s < 0
+    s = np.abs(s)
+    R2 = R[:, :2].copy()
+    R2[neg] *= -1
+    K = s[:, None, None] * R2
+    t = muW[:, 0] - (muX @ np.swapaxes(K, 1, 2))[:, 0]
+    return K, t
+
+
+def world_to_camera(points_world: np.ndarray, R: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Human3.6M convention ``X_cam = R (X_world - T)``; rows ``(..., J, 3)``, same unit as T."""
+    return (np.asarray(points_world, dtype=np.float64) - np.asarray(T, dtype=np.float64).reshape(3)) @ np.asarray(R).T
+
+
+def perspective_project(points_cam: np.ndarray, f, c, k=None, p=None) -> np.ndarray:
+    """Pinhole projection with optional radial ``k`` (3,) and tangential ``p`` (2,) distortion.
+
+    3d-pose-baseline's ``project_point_radial``: ``x = X[:2]/X[2]``, ``r2 = |x|^2``,
+    ``x' = x (1 + k1 r2 + k2 r2^2 + k3 r2^3 + p1 x_y + p2 x_x) + [p2, p1] r2``, ``uv = f x' + c``.
+
+    Args:
+        points_cam: ``(..., J, 3)`` camera coordinates (Z forward, positive).
+        f, c: focal lengths and principal point ``(2,)``, pixels.
+    Returns:
+        ``(..., J, 2)`` pixel coordinates.
+    """
+    X = np.asarray(points_cam, dtype=np.float64)
+    z = X[..., 2:3]
+    if np.any(z <= 0):
+        raise ValueError("perspective_project: points behind the camera (Z <= 0)")
+    x = X[..., :2] / z
+    f = np.asarray(f, dtype=np.float64).reshape(2)
+    c = np.asarray(c, dtype=np.float64).reshape(2)
+    if k is not None or p is not None:
+        k = np.zeros(3) if k is None else np.asarray(k, dtype=np.float64).reshape(3)
+        p = np.zeros(2) if p is None else np.asarray(p, dtype=np.float64).reshape(2)
+        r2 = (x ** 2).sum(-1, keepdims=True)
+        radial = 1 + k[0] * r2 + k[1] * r2 ** 2 + k[2] * r2 ** 3
+        tan = p[0] * x[..., 1:2] + p[1] * x[..., 0:1]
+        x = x * (radial + tan) + np.array([p[1], p[0]]) * r2
+    return f * x + c

@@ -1,0 +1,224 @@
+"""``monocap`` command line: thin wrappers that parse arguments, call the library and print.
+
+    monocap demo
+    monocap reconstruct INPUT.npz --method kcs [--skeleton NAME | --skeleton-file F.json] -o OUT.npz
+    monocap evaluate PRED.npz GT.npz [--json]
+    monocap bench kcs [--paths N] [--quick] [--scaling]
+    monocap skeletons
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main"]
+
+
+def _fail(msg: str) -> int:
+    print(f"monocap: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def _skeleton_from_args(args, default):
+    from .skeleton import get_skeleton, load_skeleton_file
+    if getattr(args, "skeleton_file", None):
+        return load_skeleton_file(args.skeleton_file)
+    if getattr(args, "skeleton", None):
+        return get_skeleton(args.skeleton)
+    return default
+
+
+def _method_kwargs(args) -> dict:
+    kw = {}
+    if args.method == "kcs":
+        for name in ("lam", "iterations", "gamma"):
+            v = getattr(args, name, None)
+            if v is not None:
+                kw[name] = v
+        if args.no_bone_step:
+            kw["bone_step"] = False
+    return kw
+
+
+def cmd_reconstruct(args) -> int:
+    from .io.npz import load_monocap_npz, save_monocap_npz
+    from .methods import METHODS
+    from .skeleton import convert
+
+    inp = Path(args.input)
+    out = Path(args.output)
+    if out.resolve() == inp.resolve():
+        return _fail(f"output {str(out)!r} is the input file; choose another name (inputs are never overwritten)")
+    if not out.parent.exists():
+        return _fail(f"output folder {str(out.parent)!r} does not exist")
+    d = load_monocap_npz(inp)
+    if d["keypoints_2d"] is None:
+        return _fail(f"{inp}: no 'keypoints_2d' to reconstruct from")
+    skel = _skeleton_from_args(args, d["skeleton"])
+    W, conf = d["keypoints_2d"], d["confidence"]
+    if skel.name != d["skeleton"].name or skel.num_joints != d["skeleton"].num_joints:
+        if skel.joints == d["skeleton"].joints:
+            pass
+        else:
+            try:
+                W, conf = convert(W, d["skeleton"].name, skel.name, conf)
+            except KeyError as e:
+                return _fail(f"input skeleton {d['skeleton'].name!r} does not match --skeleton {skel.name!r} and "
+                             f"{e.args[0]}")
+    fn = METHODS[args.method]
+    t0 = time.perf_counter()
+    rec = fn(W, skel, conf, **_method_kwargs(args))
+    dt = time.perf_counter() - t0
+    diag = dict(rec.diagnostics)
+    extra = {
+        "cameras": rec.cameras, "translations": rec.translations,
+        "input_keypoints_2d": d["keypoints_2d"],
+        "reprojection_px": np.asarray(diag.get("reprojection_px", []), dtype=np.float64),
+        "diagnostics_json": json.dumps({k: v for k, v in diag.items() if k != "reprojection_px"}, default=float),
+    }
+    if d["confidence"] is not None:
+        extra["input_confidence"] = d["confidence"]
+    if d["poses_3d"] is not None:
+        extra["input_poses_3d"] = d["poses_3d"]
+    save_monocap_npz(out, keypoints_2d=W, confidence=conf, poses_3d=rec.poses_3d, skeleton=skel, fps=d["fps"],
+                     **extra)
+    rep = diag.get("reprojection_px")
+    T = W.shape[0]
+    print(f"{args.method}: {T} frames, {skel.num_joints} joints ({skel.name}) in {dt:.3f} s "
+          f"({T / dt:.0f} frames/s)" + (f"; reprojection error {rep[-1]:.2f} px" if rep else "") + f" -> {out}")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    from .io.npz import load_monocap_npz
+    from .metrics import evaluate_all
+    p = load_monocap_npz(args.prediction)
+    g = load_monocap_npz(args.ground_truth)
+    for name, d in ((args.prediction, p), (args.ground_truth, g)):
+        if d["poses_3d"] is None:
+            return _fail(f"{name}: no 'poses_3d' to evaluate")
+    if p["poses_3d"].shape != g["poses_3d"].shape:
+        return _fail(f"prediction poses {p['poses_3d'].shape} and ground truth {g['poses_3d'].shape} differ in shape")
+    res = evaluate_all(p["poses_3d"], g["poses_3d"], g["skeleton"], allow_reflection=args.allow_reflection)
+    if args.json:
+        print(json.dumps(res))
+    else:
+        for k, v in res.items():
+            print(f"{k:>22}: {v:.3f}" if isinstance(v, float) else f"{k:>22}: {v}")
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from .io.npz import load_monocap_npz, save_monocap_npz
+    from .methods import reconstruct_kcs, reconstruct_mean_depth
+    from .metrics import evaluate_all, pa_mpjpe
+    from .simulate import simulate_observations
+
+    with resources.as_file(resources.files("monocap.data").joinpath("cmu_35_01_walk.npz")) as f:
+        gt = load_monocap_npz(f)
+    P, sk = gt["poses_3d"], gt["skeleton"]
+    obs = simulate_observations(P, sk, seed=args.seed, noise_pct=args.noise, occlusion=args.missing)
+    print(f"demo: CMU 35_01 walk, {len(P)} frames at 30 Hz, {sk.num_joints} joints ({sk.name}); simulated "
+          f"weak-perspective camera seed {args.seed}: azimuth {obs.params['azimuth_deg']:.1f} deg, elevation "
+          f"{obs.params['elevation_deg']:.1f} deg, drift {obs.params['drift_deg_per_frame']:+.3f} deg/frame, "
+          f"noise {args.noise}% , missing {args.missing * 100:.0f}%")
+    t0 = time.perf_counter()
+    rec = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
+    dt = time.perf_counter() - t0
+    res = evaluate_all(rec.poses_3d, P, sk)
+    base = float(pa_mpjpe(reconstruct_mean_depth(obs.keypoints_2d, sk, obs.confidence).poses_3d, P).mean())
+    print(f"KCS reconstruction: {dt:.3f} s ({len(P) / dt:.0f} frames/s), {rec.diagnostics['iterations']} iterations, "
+          f"reprojection error {rec.diagnostics['reprojection_px'][-1]:.2f} px")
+    print(f"PA-MPJPE {res['pa_mpjpe_mm']:.1f} mm (baseline mean-pose depth: {base:.1f} mm), "
+          f"PCK3D {res['pck3d_150mm_pct']:.1f} %, bone-length std {res['bone_length_std_mm']:.1f} mm")
+    if args.output:
+        save_monocap_npz(args.output, keypoints_2d=obs.keypoints_2d, confidence=obs.confidence,
+                         poses_3d=rec.poses_3d, skeleton=sk, fps=30.0, cameras=rec.cameras,
+                         translations=rec.translations, ground_truth_poses_3d=P)
+        print(f"wrote {args.output}")
+    return 0
+
+
+def cmd_skeletons(args) -> int:
+    from .skeleton import get_joint_map, get_skeleton, list_skeletons
+    for n in list_skeletons():
+        s = get_skeleton(n)
+        print(f"{n}: {s.num_joints} joints, {s.num_bones} bones, rest pose: {'yes' if s.rest_pose is not None else 'no'}")
+        if args.verbose:
+            print("   " + ", ".join(f"{i} {j}" for i, j in enumerate(s.joints)))
+    if args.map:
+        src, dst = args.map
+        print("\n".join(get_joint_map(src, dst).doc))
+    return 0
+
+
+def cmd_bench(args, rest) -> int:
+    if args.which == "kcs":
+        from .bench.kcs import run
+        return run(rest)
+    return _fail(f"unknown benchmark {args.which!r}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .methods import METHODS
+    ap = argparse.ArgumentParser(prog="monocap", description="Markerless 3D human motion capture from one "
+                                 "uncalibrated camera (Wandt 2020).")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("reconstruct", help="lift a monocap npz of 2D keypoints to 3D")
+    p.add_argument("input", help="monocap .npz with keypoints_2d (T, J, 2), optional confidence, skeleton")
+    p.add_argument("--method", choices=sorted(METHODS), default="kcs")
+    p.add_argument("--skeleton", help="built-in skeleton (default: the input's); see `monocap skeletons`")
+    p.add_argument("--skeleton-file", help="custom skeleton JSON (joints, parents, left, right, extra_bones, rest_pose)")
+    p.add_argument("-o", "--output", required=True, help="output .npz (written atomically)")
+    p.add_argument("--lam", type=float, help="KCS: nuclear-norm weight (default 0.05)")
+    p.add_argument("--iterations", type=int, help="KCS: camera/shape alternations (default 10)")
+    p.add_argument("--gamma", type=float, help="KCS: camera flip regulariser, Eq. 4.12 (default 0)")
+    p.add_argument("--no-bone-step", action="store_true", help="KCS: literal Algorithm 2 (no bone-length step)")
+
+    p = sub.add_parser("evaluate", help="metrics of a predicted npz against a ground-truth npz")
+    p.add_argument("prediction")
+    p.add_argument("ground_truth")
+    p.add_argument("--json", action="store_true", help="one machine-readable JSON line")
+    p.add_argument("--allow-reflection", action="store_true", help="PA alignment may reflect (author's code)")
+
+    p = sub.add_parser("demo", help="reconstruct the embedded CMU walk from a simulated camera")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noise", type=float, default=0.0, help="noise, %% of the largest 2D range of motion")
+    p.add_argument("--missing", type=float, default=0.0, help="fraction of missing joints")
+    p.add_argument("-o", "--output", help="also write the reconstruction as a monocap npz")
+
+    p = sub.add_parser("skeletons", help="list built-in skeletons and joint maps")
+    p.add_argument("-v", "--verbose", action="store_true")
+    p.add_argument("--map", nargs=2, metavar=("FROM", "TO"), help="print the joint-by-joint mapping")
+
+    p = sub.add_parser("bench", help="reproduce thesis tables (needs ../shared/data)")
+    p.add_argument("which", choices=["kcs"])
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .methods.base import InputError
+    argv = sys.argv[1:] if argv is None else argv
+    ap = build_parser()
+    if argv[:1] == ["bench"]:
+        args, rest = ap.parse_known_args(argv)
+        return cmd_bench(args, rest)
+    args = ap.parse_args(argv)
+    handlers = {"reconstruct": cmd_reconstruct, "evaluate": cmd_evaluate, "demo": cmd_demo,
+                "skeletons": cmd_skeletons}
+    try:
+        return handlers[args.command](args)
+    except (InputError, ValueError, KeyError) as e:
+        msg = e.args[0] if e.args else str(e)
+        return _fail(str(msg).splitlines()[0] if msg else type(e).__name__)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,14 @@
+"""Reconstruction methods.  Each takes ``(keypoints_2d, skeleton, confidence=None, **options)`` and
+returns a :class:`~monocap.methods.base.Reconstruction`; :data:`METHODS` maps CLI names to them."""
+from .base import InputError, Reconstruction, check_observations
+from .baselines import reconstruct_mean_depth, reconstruct_mean_pose
+from .kcs import reconstruct_kcs
+
+METHODS = {
+    "kcs": reconstruct_kcs,
+    "mean-pose": reconstruct_mean_pose,
+    "mean-depth": reconstruct_mean_depth,
+}
+
+__all__ = ["InputError", "Reconstruction", "check_observations", "reconstruct_kcs", "reconstruct_mean_pose",
+           "reconstruct_mean_depth", "METHODS"]

@@ -1,0 +1,93 @@
+"""What every reconstruction method takes and returns.
+
+A method is a function ``reconstruct_<name>(keypoints_2d, skeleton, confidence=None, **options)``
+returning a :class:`Reconstruction`.  :func:`check_observations` is the one place where user
+input is validated, so that every method rejects bad input with the same clear messages.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..skeleton import Skeleton
+
+__all__ = ["Reconstruction", "check_observations", "InputError"]
+
+
+class InputError(ValueError):
+    """Bad user input (shape, NaN, missing joints, ...); the message says what to do."""
+
+
+@dataclass
+class Reconstruction:
+    """Result of a reconstruction.
+
+    Attributes:
+        poses_3d: ``(T, J, 3)`` root-relative 3D poses in the camera-aligned frame (the frame in
+            which ``cameras`` project them), in the unit of the method's prior (metres for the
+            built-in human mean poses; the scale of a monocular reconstruction is arbitrary).
+        cameras: ``(T, 2, 3)`` weak-perspective cameras (scale x two rotation rows).
+        translations: ``(T, 2)`` image translations, so ``x_2d = poses_3d @ K^T + t``.
+        skeleton: the skeleton of ``poses_3d``.
+        diagnostics: per-iteration objective/reprojection error, timings, options.
+    """
+
+    poses_3d: np.ndarray
+    cameras: np.ndarray
+    translations: np.ndarray
+    skeleton: Skeleton
+    diagnostics: dict = field(default_factory=dict)
+
+    @property
+    def poses_camera(self) -> np.ndarray:
+        """``(T, J, 3)`` poses rotated into each frame's camera coordinates (x right, y down as the
+        image, z = r1 x r2), still root-relative — what Protocol-I MPJPE compares."""
+        from ..camera import camera_rotation
+        R = camera_rotation(self.cameras)
+        return self.poses_3d @ np.swapaxes(R, -1, -2)
+
+    def reprojection(self) -> np.ndarray:
+        from ..camera import weak_perspective_project
+        return weak_perspective_project(self.poses_3d, self.cameras, self.translations)
+
+
+def check_observations(keypoints_2d, skeleton: Skeleton, confidence=None, *, min_frames: int = 2,
+                       name: str = "keypoints_2d") -> tuple[np.ndarray, np.ndarray]:
+    """Validate ``(T, J, 2)`` keypoints and ``(T, J)`` confidence against ``skeleton``.
+
+    Non-finite coordinates are an error unless their confidence is 0 (then they are treated as
+    missing and zeroed).  Returns float64 ``(W, mask)`` with ``mask`` in [0, 1].
+    """
+    W = np.asarray(keypoints_2d, dtype=np.float64)
+    J = skeleton.num_joints
+    if W.ndim != 3 or W.shape[-1] != 2:
+        raise InputError(f"{name}: expected shape (frames, joints, 2), got {W.shape}")
+    if W.shape[1] != J:
+        raise InputError(f"{name}: {W.shape[1]} joints per frame, but skeleton {skeleton.name!r} has {J} "
+                         f"({', '.join(skeleton.joints)}); pick the matching --skeleton or convert the keypoints")
+    if W.shape[0] < min_frames:
+        raise InputError(f"{name}: {W.shape[0]} frame(s); this method needs at least {min_frames}")
+    if confidence is None:
+        m = np.ones(W.shape[:2])
+    else:
+        m = np.asarray(confidence, dtype=np.float64)
+        if m.shape != W.shape[:2]:
+            raise InputError(f"confidence: expected shape {W.shape[:2]} to match {name}, got {m.shape}")
+        if not np.isfinite(m).all() or (m < 0).any() or (m > 1).any():
+            raise InputError("confidence: values must be finite and in [0, 1] (0 = missing joint)")
+    bad = ~np.isfinite(W).all(-1) & (m > 0)
+    if bad.any():
+        t, j = np.argwhere(bad)[0]
+        raise InputError(f"{name}: {int(bad.sum())} non-finite coordinate(s) (first: frame {t}, joint {j} "
+                         f"{skeleton.joints[j]!r}); set their confidence to 0 to mark them missing")
+    W = np.where(m[..., None] > 0, W, 0.0)
+    W = np.nan_to_num(W)
+    never = np.flatnonzero((m > 0).sum(0) == 0)
+    if never.size:
+        raise InputError(f"{name}: joint(s) {', '.join(repr(skeleton.joints[j]) for j in never)} missing in every "
+                         f"frame; use a skeleton without them or provide observations")
+    few = np.flatnonzero((m > 0).sum(1) < 2)
+    if few.size == W.shape[0]:
+        raise InputError(f"{name}: every frame has fewer than 2 visible joints")
+    return W, m

@@ -32,7 +32,7 @@ import numpy as np
 from .camera import perspective_project, weak_perspective_project
 from .skeleton import Skeleton
 
-__all__ = ["Observation", "camera_path", "camera_rotations", "simulate_observations", "arm_joint_names",
+__all__ = ["Observation", "camera_path", "corrupt_keypoints", "camera_rotations", "simulate_observations", "arm_joint_names",
            "AZIMUTH_RANGE_DEG", "ELEVATION_RANGE_DEG", "DRIFT_RANGE_DEG"]
 
 AZIMUTH_RANGE_DEG = (0.0, 360.0)
@@ -170,6 +170,40 @@ def _max_range_of_motion(points_2d: np.ndarray) -> float:
     return float((W.max(axis=0) - W.min(axis=0)).max())
 
 
+def _corrupt(clean, rng_noise, rng_occ, noise_pct, occlusion, occlude_idx=None):
+    T, J = clean.shape[:2]
+    sigma = noise_pct / 100.0 * _max_range_of_motion(clean)
+    noisy = clean + sigma * rng_noise.standard_normal(clean.shape)
+    conf = np.ones((T, J))
+    # Rank by one uniform draw per entry: the p-set of a seed is nested in every larger p-set.
+    n_occ = int(round(occlusion * T * J))
+    if n_occ:
+        order = np.argsort(rng_occ.random(T * J), kind="stable")
+        conf.reshape(-1)[order[:n_occ]] = 0.0
+    if occlude_idx:
+        conf[:, occlude_idx] = 0.0
+    noisy[conf == 0] = np.nan
+    return noisy, conf, sigma
+
+
+def corrupt_keypoints(keypoints_2d: np.ndarray, *, seed: int, noise_pct: float = 0.0,
+                      occlusion: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Noise and random occlusion of existing 2D keypoints ``(T, J, 2)`` exactly as
+    :func:`simulate_observations` applies them (same seed streams, same σ rule), e.g. for
+    Human3.6M ground-truth projections through the real cameras.
+
+    Returns ``(keypoints_2d with NaN where missing, confidence (T, J))``.
+    """
+    W = np.asarray(keypoints_2d, dtype=np.float64)
+    if W.ndim != 3 or W.shape[-1] != 2:
+        raise ValueError(f"corrupt_keypoints: expected (T, J, 2), got {W.shape}")
+    if not 0.0 <= occlusion < 1.0 or noise_pct < 0:
+        raise ValueError("corrupt_keypoints: occlusion must be in [0, 1) and noise_pct >= 0")
+    _, rng_noise, rng_occ = (np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(3))
+    noisy, conf, _ = _corrupt(W, rng_noise, rng_occ, noise_pct, occlusion)
+    return noisy, conf
+
+
 def simulate_observations(poses_3d: np.ndarray, skeleton: Skeleton, *, seed: int,
                           projection: str = "weak", person_height_px: float = 200.0,
                           distance_m: float = 5.0, noise_pct: float = 0.0, occlusion: float = 0.0,
@@ -278,21 +312,10 @@ def simulate_observations(poses_3d: np.ndarray, skeleton: Skeleton, *, seed: int
         clean = perspective_project(Xc, (focal, focal), centre)
         params.update(distance_m=float(distance_m), focal_px=focal)
 
-    sigma = noise_pct / 100.0 * _max_range_of_motion(clean)
+    occ_idx = [skeleton.index(n) for n in occlude_joints] if occlude_joints else None
+    noisy, conf, sigma = _corrupt(clean, rng_noise, rng_occ, noise_pct, occlusion, occ_idx)
     params["sigma_px"] = sigma
-    noisy = clean + sigma * rng_noise.standard_normal(clean.shape)
-
-    conf = np.ones((T, J))
-    # Rank by one uniform draw per entry: the p-set of a seed is nested in every larger p-set.
-    n_occ = int(round(occlusion * T * J))
-    if n_occ:
-        order = np.argsort(rng_occ.random(T * J), kind="stable")
-        conf.reshape(-1)[order[:n_occ]] = 0.0
-    if occlude_joints:
-        idx = [skeleton.index(n) for n in occlude_joints]
-        conf[:, idx] = 0.0
     params["occluded_fraction"] = float(1.0 - conf.mean())
-    noisy[conf == 0] = np.nan
 
     poses_cam = (X - root[:, None]) @ np.swapaxes(R, -1, -2)
     return Observation(keypoints_2d=noisy, confidence=conf, cameras=K, translations=t, rotations=R,

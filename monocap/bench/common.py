@@ -1,6 +1,7 @@
 """Shared benchmark pieces: data loading per PROTOCOLS.md, a parallel runner, table printing."""
 from __future__ import annotations
 
+import multiprocessing
 import os
 import platform
 import sys
@@ -79,6 +80,9 @@ def _call(args):
     return fn(item)
 
 
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
 def parallel_map(fn: Callable, items: Sequence, workers: int | None = None, progress: str | None = None) -> list:
     """``[fn(x) for x in items]`` on a process pool (``workers`` defaults to the CPU count),
     printing progress to stderr."""
@@ -87,7 +91,18 @@ def parallel_map(fn: Callable, items: Sequence, workers: int | None = None, prog
     if workers <= 1 or len(items) <= 1:
         it: Iterable = map(fn, items)
     else:
-        ex = ProcessPoolExecutor(workers)
+        # spawned workers with one BLAS thread each: the pool already uses every core
+        saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+        os.environ.update({k: "1" for k in _THREAD_VARS})
+        try:
+            ex = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+            ex.submit(int, 0).result()      # start the workers while the variables are set
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
         it = ex.map(_call, [(fn, x) for x in items], chunksize=max(1, len(items) // (8 * workers)))
     for k, r in enumerate(it, 1):
         out.append(r)

@@ -73,9 +73,6 @@ def run(argv: list[str] | None = None) -> int:
         if c not in CONDITIONS:
             ap.error(f"unknown condition {c!r}; choose from {', '.join(CONDITIONS)}")
     cmd = "monocap bench kcs " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
-    print(f"# monocap bench kcs\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths 0..{args.paths - 1} "
-          f"(CMU); Human3.6M cameras 0..3, noise/occlusion seed = camera index  \n{machine_line()}\n")
-
     walks = cmu_walk35()
     jump = cmu_jump_13_11()
     h36m = [] if args.no_h36m else h36m_test_sequences()
@@ -83,6 +80,8 @@ def run(argv: list[str] | None = None) -> int:
     if args.quick:
         walks, paths, conds = walks[:3], min(paths, 2), ["clean"]
         h36m = [s for s in h36m if s.group == "h36m walk" and s.name.startswith("S9/")][:1]
+    print(f"# monocap bench kcs\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths 0..{paths - 1} "
+          f"(CMU); Human3.6M: cameras 0..3, noise/occlusion seed = camera index  \n{machine_line()}\n")
     items = [(s, v, c) for c in conds for s in walks + jump for v in range(paths)]
     items += [(s, v, c) for c in conds for s in h36m for v in range(4)]
     t0 = time.perf_counter()

@@ -36,11 +36,19 @@ __all__ = ["reconstruct_kcs", "initial_cameras"]
 
 
 def _svt(M: np.ndarray, tau: float) -> tuple[np.ndarray, int]:
-    """Singular value soft thresholding (the proximal map of ``tau ||.||_*``); returns (Y, rank)."""
-    U, S, Vt = np.linalg.svd(M, full_matrices=False)
-    S = np.maximum(S - tau, 0.0)
-    r = int((S > 0).sum())
-    return (U[:, :r] * S[:r]) @ Vt[:r], r
+    """Singular value soft thresholding (the proximal map of ``tau ||.||_*``); returns (Y, rank).
+
+    ``M`` is tall (frames x 3b): the right singular vectors come from the small Gram matrix
+    ``M^T M``, so the cost is linear in the number of frames.
+    """
+    ev, V = np.linalg.eigh(M.T @ M)
+    S = np.sqrt(np.maximum(ev, 0.0))
+    keep = S > tau
+    if not keep.any():
+        return np.zeros_like(M), 0
+    V = V[:, keep]
+    shrink = (S[keep] - tau) / S[keep]
+    return ((M @ V) * shrink) @ V.T, int(keep.sum())
 
 
 def initial_cameras(W: np.ndarray, mask: np.ndarray, X0: np.ndarray, gamma: float = 0.0):
@@ -64,10 +72,28 @@ def _reproj_rms(W, m, X, K, t) -> float:
     return float(np.sqrt((r.sum(-1) * m).sum() / max(m.sum(), 1)))
 
 
+def estimate_noise_px(W: np.ndarray, mask: np.ndarray) -> float:
+    """Robust 2D noise level (px) from second temporal differences ``(T, J, 2)``.
+
+    For white noise of std sigma, ``x_{t+1} - 2 x_t + x_{t-1}`` has std ``sqrt(6) sigma``; body
+    motion at video rates contributes far less, so the median absolute deviation of the second
+    differences over visible triplets estimates sigma (about 0.1 px on noise-free 30 Hz mocap).
+    """
+    if W.shape[0] < 3:
+        return 0.0
+    d2 = W[2:] - 2 * W[1:-1] + W[:-2]
+    ok = (mask[2:] > 0) & (mask[1:-1] > 0) & (mask[:-2] > 0)
+    v = d2[ok].ravel()
+    if v.size < 8:
+        return 0.0
+    return float(np.median(np.abs(v - np.median(v))) / 0.6745 / np.sqrt(6.0))
+
+
 def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
-                    initial_pose: np.ndarray | None = None, lam: float = 0.05, iterations: int = 10,
-                    svt_iterations: int = 20, bone_step: bool = True, gamma: float = 0.0,
-                    smooth_depth_sign: float = 5.0, tol: float = 1e-4, verbose: bool = False) -> Reconstruction:
+                    initial_pose: np.ndarray | None = None, lam: float = 0.05, noise_lam: float = 20.0,
+                    iterations: int = 10, svt_iterations: int = 20, bone_step: bool = True,
+                    length_slack: float = 0.2, sign_prior: float = 0.01, camera_regime: str = "auto",
+                    gamma: float = 0.0, tol: float = 1e-4, verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints with the KCS method (Algorithm 2).
 
     Args:
@@ -79,20 +105,27 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         initial_pose: ``(J, 3)`` metres, overrides the skeleton's rest pose.
         lam: weight of the nuclear norm relative to the reprojection error (2D normalised to unit
             RMS spread); larger = closer to the initial configuration.
-        iterations: outer camera/shape alternations (Algorithm 2 ``while``); the thesis finds
-            fewer than 3 are usually enough.
+        noise_lam: added to ``lam`` per unit of the estimated 2D noise (normalised units, see
+            :func:`estimate_noise_px`), so noisy input is smoothed more; 0 = fixed ``lam``.
+        iterations: outer camera/shape alternations (Algorithm 2 ``while``).
         svt_iterations: proximal-gradient (SVT) steps per shape step.
         bone_step: enforce constant bone lengths (see module docstring); ``False`` = literal
             Algorithm 2.
+        length_slack: bone step, weight of the current depth against exact bone lengths;
+            0 = exact lengths.
+        sign_prior: bone step, weight of the current depth sign against temporal smoothness of
+            the depth when choosing each bone's depth sign.
+        camera_regime: ``"constant"`` (the person's image scale is constant: scales are smoothed
+            over 30 frames and ``length_slack`` is used as given), ``"varying"`` (perspective
+            camera, person moving in depth: scales smoothed over 2 frames, 10 x ``length_slack``),
+            or ``"auto"``: decided from the first camera fit (:func:`scale_regime`).
         gamma: camera flip regulariser (Eq. 4.12), 0 = off.
-        smooth_depth_sign: temporal smoothing (frames, Gaussian sigma) of bone depths before their
-            sign is read in the bone step; 0 = off.
         tol: stop when the relative change of the reprojection error is below this.
     Returns:
         :class:`Reconstruction` with root-relative poses in the units of ``X_0`` (metres for the
         built-in mean poses), cameras mapping them to the input pixels, and diagnostics
         ``reprojection_px`` (per step: camera and shape steps alternate, as in Fig. 4.29),
-        ``rank`` per shape step, ``runtime_s``.
+        ``rank`` per shape step, ``noise_px`` (estimated), ``lam`` (used), ``runtime_s``.
     """
     t_start = time.perf_counter()
     W, m = check_observations(keypoints_2d, skeleton, confidence)
@@ -111,6 +144,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     nt = skeleton.num_tree_bones
     C = skeleton.C[:, :nt]              # (J, b) Eq. 4.35, tree bones
     Dm = skeleton.D[:nt]                # (b, J) Eq. 4.36: bones -> root-relative joints
+    DT = np.ascontiguousarray(Dm.T)
 
     # Normalise the 2D so that lam and step sizes do not depend on the image resolution.
     mu = (W * m[..., None]).sum((0, 1)) / m.sum()
@@ -118,37 +152,48 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     if not spread > 0:
         raise InputError("keypoints_2d: all visible keypoints coincide; nothing to reconstruct")
     Wn = (W - mu) / spread
+    noise_px = estimate_noise_px(W, m)
+    lam_used = lam + noise_lam * noise_px / spread
 
     X0, K, tr = initial_cameras(Wn, m, X0, gamma=gamma)
     X = np.broadcast_to(X0, (T, J, 3)).copy()
-    B0 = X0.T @ C                        # (3, b)
     history = [_reproj_rms(Wn, m, X, K, tr) * spread]
     ranks: list[int] = []
-    lengths = np.linalg.norm(B0, axis=0)  # (b,) current bone-length estimate
-    both = np.stack([m[:, p] * m[:, c] > 0 for p, c in skeleton.bones], 1)
+    both = np.stack([m[:, p] * m[:, c] > 0 for p, c in skeleton.bones[:nt]], 1)   # (T, b) bone observed
+    rank = 0
+    regime = None
 
     for it in range(iterations):
         # ---- shape step: FISTA on 1/2 ||sqrt(m)(W - X K^T - t)||^2 + lam ||dB||_*  (Eq. 4.47)
-        dB = np.einsum("tjd,jb->tbd", X - X0, C).reshape(T, -1)
+        dB = (C.T @ (X - X0)).reshape(T, -1)
         Y, dB_prev, a = dB.copy(), dB.copy(), 1.0
-        s2 = camera_scale(K) ** 2
-        # Lipschitz constant of the data-term gradient w.r.t. dB: max_t s_t^2 * ||Cp||_2^2
-        L = float(s2.max() * np.linalg.norm(Dm, 2) ** 2) + 1e-12
+        # Lipschitz constant of the data-term gradient w.r.t. dB: max_t s_t^2 * ||D||_2^2
+        L = float((camera_scale(K) ** 2).max() * np.linalg.norm(Dm, 2) ** 2) + 1e-12
         for _ in range(svt_iterations):
-            Xy = X0 + np.einsum("bj,tbd->tjd", Dm, Y.reshape(T, -1, 3))
+            Xy = X0 + DT @ Y.reshape(T, -1, 3)
             r = (weak_perspective_project(Xy, K, tr) - Wn) * m[..., None]        # (T, J, 2)
-            gX = r @ K                                                             # (T, J, 3)
-            gB = np.einsum("bj,tjd->tbd", Dm, gX).reshape(T, -1)
-            dB_new, rank = _svt(Y - gB / L, lam / L)
+            gB = (Dm @ (r @ K)).reshape(T, -1)
+            dB_new, rank = _svt(Y - gB / L, lam_used / L)
             a_new = (1 + np.sqrt(1 + 4 * a * a)) / 2
             Y = dB_new + ((a - 1) / a_new) * (dB_new - dB_prev)
             dB_prev, a = dB_new, a_new
         ranks.append(rank)
-        X = X0 + np.einsum("bj,tbd->tjd", Dm, dB_prev.reshape(T, -1, 3))
+        X = X0 + DT @ dB_prev.reshape(T, -1, 3)
 
         # ---- bone step: constant diag(Psi) (Prop. 1) with depths along each camera's view axis
         if bone_step:
-            X = _bone_step(X, Wn, m, K, skeleton, both, smooth_depth_sign)
+            s_t = camera_scale(K)
+            if regime is None:
+                regime = scale_regime(s_t) if camera_regime == "auto" else camera_regime
+            # constant scale: scale changes are fit errors -> smooth strongly, trust lengths;
+            # varying scale (perspective, person moving in depth): keep the scale's changes and
+            # trust exact lengths less, since weak perspective then explains the 2D only roughly.
+            s_t = _gauss_smooth(s_t, 30.0 if regime == "constant" else 2.0)
+            slack = length_slack * (1.0 if regime == "constant" else 10.0)
+            sigma_len = noise_px / spread / float(np.median(s_t))      # 2D noise in the units of X0
+            # trust the raw 2D less than the shape step's (denoised) estimate as the noise grows
+            obs_weight = 1.0 / (1.0 + (sigma_len / 0.01) ** 2)
+            X = _bone_step(X, K, s_t, skeleton, both, Wn, slack, sign_prior, obs_weight)
         history.append(_reproj_rms(Wn, m, X, K, tr) * spread)
 
         # ---- camera step (Eq. 4.50-4.53)
@@ -163,10 +208,22 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     K_px = K * spread
     t_px = tr * spread + mu
     diag = {"method": "kcs", "reprojection_px": history, "rank": ranks, "iterations": len(ranks),
-            "runtime_s": time.perf_counter() - t_start,
-            "options": {"lam": lam, "iterations": iterations, "svt_iterations": svt_iterations,
-                        "bone_step": bone_step, "gamma": gamma, "smooth_depth_sign": smooth_depth_sign}}
+            "noise_px": noise_px, "lam": lam_used, "camera_regime": regime, "runtime_s": time.perf_counter() - t_start,
+            "options": {"lam": lam, "noise_lam": noise_lam, "iterations": iterations,
+                        "svt_iterations": svt_iterations, "bone_step": bone_step, "length_slack": length_slack,
+                        "sign_prior": sign_prior, "camera_regime": camera_regime, "gamma": gamma}}
     return Reconstruction(poses_3d=X, cameras=K_px, translations=t_px, skeleton=skeleton, diagnostics=diag)
+
+
+def scale_regime(scales: np.ndarray) -> str:
+    """``"constant"`` or ``"varying"``: does the person's image scale really change?
+
+    The per-frame camera scales ``(T,)`` of a fit also wobble with pose-fit errors (up to ~6 %
+    std of the log scale on the simulated CMU sequences, which have a constant scale); Human3.6M
+    sequences, seen through real perspective cameras with the person moving about the room,
+    show 9-23 %.  A lightly smoothed log-scale std of 10 % separates the two.
+    """
+    return "constant" if np.log(_gauss_smooth(scales, 5.0)).std() < 0.1 else "varying"
 
 
 def _gauss_smooth(x: np.ndarray, sigma: float) -> np.ndarray:
@@ -177,44 +234,73 @@ def _gauss_smooth(x: np.ndarray, sigma: float) -> np.ndarray:
     return gaussian_filter1d(x, sigma, axis=0, mode="nearest")
 
 
-def _bone_step(X, Wn, m, K, skeleton: Skeleton, both, sigma):
-    """Give every tree bone its sequence length, keeping its image-plane part (Prop. 1).
+def _smooth_signs(a: np.ndarray, zref: np.ndarray, prior: float) -> np.ndarray:
+    """Depth signs ``(T, n)`` that make ``z_t = sign_t a_t`` smooth in time (Viterbi over frames).
 
-    In each frame's camera frame (rows r1, r2, r3 = r1 x r2) a bone's first two coordinates are
-    fixed by the 2D (``(W_t C) / s_t`` where both joints are seen, the current estimate otherwise);
-    its depth gets magnitude ``sqrt(l^2 - |b_xy|^2)`` and the sign of the (temporally smoothed)
-    current depth.  The length ``l`` is the median 3D length over frames, raised to the 90th
-    percentile of the observed image-plane lengths (a projection can only shorten a bone).
+    Minimises per bone ``sum_t (z_{t+1} - 2 z_t + z_{t-1})^2 + prior * mean(a^2) * #[sign_t != sign(zref_t)]``:
+    a smooth trajectory crosses the image plane where its depth magnitude touches zero instead of
+    bouncing off it, and the current estimate ``zref`` breaks the mirror ambiguity of each
+    segment.  Vectorised over bones, one step per frame (4 states: the last two signs).
     """
-    T, J, _ = X.shape
-    s = camera_scale(K)                                  # (T,)
+    T, n = a.shape
+    if T < 3:
+        return np.where(zref >= 0, 1.0, -1.0)
+    sg = np.array([1.0, -1.0])
+    w = prior * np.maximum((a ** 2).mean(0), 1e-12)                         # (n,)
+    disagree = np.stack([zref < 0, zref >= 0], 1) * w                        # (T, 2, n): cost of +/-
+    cost = disagree[0][:, None, :] + disagree[1][None, :, :]                 # state (s_{t-1}, s_t)
+    back = np.zeros((T, 2, 2, n), dtype=np.int8)
+    zi = sg[:, None, None, None]
+    zj = sg[None, :, None, None]
+    zk = sg[None, None, :, None]
+    for t in range(2, T):
+        tot = cost[:, :, None, :] + (zk * a[t] - 2 * zj * a[t - 1] + zi * a[t - 2]) ** 2 + disagree[t][None, None]
+        back[t] = np.argmin(tot, axis=0)
+        cost = np.min(tot, axis=0)
+    idx = np.zeros((T, n), dtype=np.int64)
+    flat = cost.reshape(4, n).argmin(0)
+    idx[T - 2], idx[T - 1] = flat // 2, flat % 2
+    cols = np.arange(n)
+    for t in range(T - 1, 1, -1):
+        idx[t - 2] = back[t][idx[t - 1], idx[t], cols]
+    return sg[idx]
+
+
+def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: float, obs_weight: float):
+    """Move every tree bone along its camera's viewing axis towards its sequence length (Prop. 1).
+
+    In each frame's camera frame (rows r1, r2, r3 = r1 x r2; ``X`` in world units, ``s`` the
+    smoothed camera scales) a bone keeps its current image-plane part ``b_xy`` (which the shape
+    step fitted to the 2D; blended with the observed ``W C / s`` by ``obs_weight``, which falls with
+    the estimated noise) and gets the depth ``z`` minimising
+    ``(sqrt(|b_xy|^2 + z^2) - l)^2 + slack (z - z_cur)^2`` (a few vectorised Gauss-Newton steps from
+    ``sign * sqrt(l^2 - |b_xy|^2)``, the sign from :func:`_smooth_signs`).  The sequence length
+    ``l`` is the median current 3D length, raised to the 90th percentile of the observed
+    image-plane lengths (a projection only shortens a bone).
+    """
     R = camera_rotation(K)                               # (T, 3, 3)
     Xc = X @ np.swapaxes(R, 1, 2)                        # camera-frame poses
-    Wc = Wn / s[:, None, None]
     tree = skeleton.bones[: skeleton.num_tree_bones]
     P = np.array([p for p, _ in tree])
     Ch = np.array([c for _, c in tree])
-    b3 = Xc[:, Ch] - Xc[:, P]                            # (T, bt, 3)
-    obs = Wc[:, Ch] - Wc[:, P]                           # (T, bt, 2)
-    seen = both[:, : len(tree)]
-    bxy = np.where(seen[..., None], obs, b3[..., :2])
-    len3 = np.linalg.norm(b3, axis=-1)
-    lxy = np.linalg.norm(bxy, axis=-1)
-    lxy_seen = np.where(seen, lxy, np.nan)
+    b3 = Xc[:, Ch] - Xc[:, P]                            # (T, b, 3)
+    obs = (Wn[:, Ch] - Wn[:, P]) / s[:, None, None]      # (T, b, 2) observed image-plane bones
+    bxy = np.where(both[..., None], obs_weight * obs + (1 - obs_weight) * b3[..., :2], b3[..., :2])
+    lxy2 = (bxy ** 2).sum(-1)
     with np.errstate(all="ignore"):
-        q90 = np.nanpercentile(lxy_seen, 90, axis=0)
-    q90 = np.nan_to_num(q90, nan=0.0)
-    L = np.maximum(np.median(len3, axis=0), q90)          # (bt,)
+        q90 = np.nanpercentile(np.where(both, np.sqrt(lxy2), np.nan), 90, axis=0)
+    L = np.maximum(np.median(np.linalg.norm(b3, axis=-1), axis=0), np.nan_to_num(q90, nan=0.0))
     z = b3[..., 2]
-    a = np.sqrt(np.maximum(L ** 2 - lxy ** 2, 0.0))
-    sign = np.where(_gauss_smooth(z, sigma) >= 0, 1.0, -1.0)
-    dz = sign * a
+    a = np.sqrt(np.maximum(L ** 2 - lxy2, 0.0))
+    dz = _smooth_signs(a, z, sign_prior) * a
+    for _ in range(8 if slack > 0 else 0):
+        r = np.sqrt(lxy2 + dz ** 2) + 1e-12
+        dz = dz - ((r - L) * dz / r + slack * (dz - z)) / ((dz / r) ** 2 + slack)
     bnew = np.concatenate([bxy, dz[..., None]], -1)
     # forward kinematics in the camera frame (tree bones, root at origin), then back to world
-    order = _topological(skeleton)
     Xn = np.zeros_like(Xc)
     bone_of = {c: k for k, c in enumerate(Ch)}
-    for j in order:
+    for j in _topological(skeleton):
         p = skeleton.parents[j]
         if p >= 0:
             Xn[:, j] = Xn[:, p] + bnew[:, bone_of[j]]

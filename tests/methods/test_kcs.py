@@ -1,0 +1,359 @@
+"""Tests for monocap.methods.kcs (thesis Sec. 4.2, Algorithm 2) on a real CMU walk and on
+non-human kinematic chains, plus its input validation.
+
+Every bound below was measured first (numbers in the comments, PA-MPJPE means over frames in mm,
+weak-perspective simulation with monocap.simulate.simulate_observations(seed=...), no noise) and
+set with ~25 % headroom over the worst seed.  Rerun one number with e.g.::
+
+    python -c "from tests.methods.test_kcs import *; print(_walk_errors(0))"
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from monocap.geometry import rotation_x, rotation_y, rotation_z
+from monocap.io.npz import load_monocap_npz
+from monocap.methods.base import InputError
+from monocap.methods.baselines import reconstruct_mean_depth, reconstruct_mean_pose
+from monocap.methods.kcs import reconstruct_kcs
+from monocap.metrics import bone_length_std, pa_mpjpe
+from monocap.simulate import simulate_observations
+from monocap.skeleton import Skeleton, bone_lengths
+
+SEEDS = range(5)
+
+
+@lru_cache(maxsize=None)
+def _walk():
+    """(poses (90, 17, 3) metres, h36m17 skeleton) of the embedded CMU 35_01 walk."""
+    with resources.as_file(resources.files("monocap.data").joinpath("cmu_35_01_walk.npz")) as p:
+        d = load_monocap_npz(p)
+    return d["poses_3d"], d["skeleton"]
+
+
+@lru_cache(maxsize=None)
+def _walk_run(seed: int, static: bool = False, occlusion: float = 0.0, bone_step: bool = True):
+    X, sk = _walk()
+    obs = simulate_observations(X, sk, seed=seed, static=static, occlusion=occlusion)
+    rec = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, bone_step=bone_step)
+    return obs, rec
+
+
+def _walk_errors(seed: int, **kw) -> tuple[float, float]:
+    """(KCS, mean-depth) PA-MPJPE in mm on the walk for one seed."""
+    X, sk = _walk()
+    obs, rec = _walk_run(seed, **kw)
+    md = reconstruct_mean_depth(obs.keypoints_2d, sk, obs.confidence)
+    return float(pa_mpjpe(rec.poses_3d, X).mean()), float(pa_mpjpe(md.poses_3d, X).mean())
+
+
+# ---------------------------------------------------------------------------------- CMU walk
+def test_walk_fixture_is_what_the_tests_assume():
+    X, sk = _walk()
+    assert X.shape == (90, 17, 3) and sk.name == "h36m17"
+
+
+# measured, seeds 0..4: KCS 34.2, 32.7, 32.0, 45.3, 34.2 (worst 45.3 -> bound 57)
+#                       mean-depth 51.4, 21.2, 49.8, 51.4, 49.3
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kcs_walk_pa_mpjpe_below_bound(seed):
+    kcs, _ = _walk_errors(seed)
+    assert kcs < 57.0
+
+
+def test_kcs_walk_clearly_beats_mean_depth_on_average():
+    # measured: KCS mean 35.7 mm, mean-depth mean 44.6 mm (ratio 0.80).  Not on every seed: seed 1
+    # is a side view (azimuth 252 deg) where the mean pose's depth is nearly right (21.2 vs 32.7).
+    errs = np.array([_walk_errors(s) for s in SEEDS])
+    kcs, md = errs.mean(0)
+    assert kcs < 0.9 * md
+    assert (errs[:, 0] < errs[:, 1]).sum() >= 4
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kcs_reprojection_decreases_and_matches_the_result(seed):
+    obs, rec = _walk_run(seed)
+    h = rec.diagnostics["reprojection_px"]
+    # measured: first 5.7-12.9 px, last < 1e-6 px (noise-free input)
+    assert h[-1] <= h[0] and h[-1] < 0.1 * h[0]
+    assert len(h) == 1 + 2 * rec.diagnostics["iterations"] and len(rec.diagnostics["rank"]) == rec.diagnostics["iterations"]
+    # the last diagnostic is the RMS reprojection error of the returned poses and cameras
+    rms = np.sqrt(((rec.reprojection() - obs.keypoints_2d) ** 2).sum(-1).mean())
+    assert rms == pytest.approx(h[-1], abs=1e-6)
+    T, J = obs.keypoints_2d.shape[:2]
+    assert rec.poses_3d.shape == (T, J, 3) and rec.cameras.shape == (T, 2, 3) and rec.translations.shape == (T, 2)
+    assert np.allclose(rec.poses_3d[:, rec.skeleton.root], 0.0)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kcs_walk_keeps_bone_lengths_constant(seed):
+    # Prop. 1 (diag Psi constant), enforced by the bone step.  measured: max std 0.5-1.6 mm
+    _, rec = _walk_run(seed)
+    X, sk = _walk()
+    assert bone_length_std(rec.poses_3d, sk, scale_normalise=False).max() < 5.0
+
+
+# measured, seeds 0..4: 33.8, 34.4, 33.2, 43.7, 31.0 (worst 43.7 -> bound 55)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kcs_walk_static_camera_below_bound(seed):
+    obs, _ = _walk_run(seed, static=True)
+    assert obs.params["drift_deg_per_frame"] == 0.0
+    kcs, _ = _walk_errors(seed, static=True)
+    assert kcs < 55.0
+
+
+# measured, seeds 0..4: 40.2, 42.6, 40.4, 47.6, 40.2 (worst 47.6 -> bound 60); reprojection of the
+# visible joints 5.6-12.5 px -> 0.10-0.28 px
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kcs_walk_with_10_percent_occlusion_below_looser_bound(seed):
+    obs, rec = _walk_run(seed, occlusion=0.1)
+    assert (obs.confidence == 0).mean() == pytest.approx(0.1, abs=0.002)
+    assert np.isfinite(rec.poses_3d).all()
+    h = rec.diagnostics["reprojection_px"]
+    assert h[-1] <= h[0]
+    kcs, _ = _walk_errors(seed, occlusion=0.1)
+    assert kcs < 60.0
+
+
+def test_kcs_literal_variant_runs_and_the_bone_step_is_what_helps():
+    # measured seed 0: literal (bone_step=False) 52.0 mm vs default 34.2 mm, mean-depth 51.4 mm:
+    # without the bone step no depth leaves the initial pose (module docstring).
+    obs, rec = _walk_run(0, bone_step=False)
+    assert rec.diagnostics["options"]["bone_step"] is False
+    assert np.isfinite(rec.poses_3d).all() and rec.poses_3d.shape == (90, 17, 3)
+    h = rec.diagnostics["reprojection_px"]
+    assert h[-1] <= h[0]
+    literal, md = _walk_errors(0, bone_step=False)
+    default, _ = _walk_errors(0)
+    assert default < 0.8 * literal
+    assert abs(literal - md) < 5.0
+
+
+# ---------------------------------------------------------------------------------- robot arm
+_ARM_LINKS = np.array([0.4, 0.35, 0.3, 0.2, 0.12])        # metres
+_ARM_AXES = "xxxzx"                                        # local joint axes after the base yaw
+_ARM_MEAN = np.array([0.0, 0.6, 0.4, 0.8, 0.5])            # mean joint angles of the motion, rad
+# Home pose: not the motion's mean, and not planar (a planar home pose hits the camera.py bug
+# documented in tests/test_camera.py).
+_ARM_HOME = _ARM_MEAN + np.array([0.0, 0.15, -0.15, 0.2, 0.0])
+
+
+def _arm_fk(yaw, angles):
+    """Forward kinematics: base yaw about Y, then one revolute joint per link; links along local +Y."""
+    yaw = np.atleast_1d(yaw)
+    angles = np.atleast_2d(angles)
+    rot = {"x": rotation_x, "y": rotation_y, "z": rotation_z}
+    X = np.zeros((len(yaw), 6, 3))
+    R = rotation_y(yaw)
+    for k, axis in enumerate(_ARM_AXES):
+        R = R @ rot[axis](angles[:, k])
+        X[:, k + 1] = X[:, k] + _ARM_LINKS[k] * (R @ np.array([0.0, 1.0, 0.0]))
+    return X
+
+
+def _arm(T: int = 90, fps: float = 30.0):
+    """A 6-joint serial arm (base, shoulder, elbow, two wrists, tool) moving with sine joint angles."""
+    t = np.arange(T) / fps
+    yaw = 0.8 * np.sin(2 * np.pi * 0.3 * t)
+    angles = _ARM_MEAN + np.stack([0.5 * np.sin(2 * np.pi * 0.4 * t + 0.3), 0.7 * np.sin(2 * np.pi * 0.5 * t + 1.0),
+                                   0.6 * np.sin(2 * np.pi * 0.7 * t + 2.0), 0.5 * np.sin(2 * np.pi * 0.9 * t),
+                                   0.4 * np.sin(2 * np.pi * 1.1 * t + 0.5)], 1)
+    sk = Skeleton("arm6", joints=("base", "shoulder", "elbow", "wrist1", "wrist2", "tool"),
+                  parents=(-1, 0, 1, 2, 3, 4), rest_pose=_arm_fk(0.0, _ARM_HOME)[0])
+    return _arm_fk(yaw, angles), sk
+
+
+@lru_cache(maxsize=None)
+def _arm_errors(seed: int) -> tuple[float, float]:
+    X, sk = _arm()
+    obs = simulate_observations(X, sk, seed=seed)
+    rec = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
+    mp = reconstruct_mean_pose(obs.keypoints_2d, sk, obs.confidence)
+    return float(pa_mpjpe(rec.poses_3d, X).mean()), float(pa_mpjpe(mp.poses_3d, X).mean())
+
+
+def test_arm_motion_is_a_rigid_chain():
+    X, sk = _arm()
+    assert np.allclose(bone_lengths(X, sk), _ARM_LINKS)
+
+
+# measured, seeds 0..4: KCS 43.4, 36.3, 43.9, 41.2, 41.0 (mean 41.2; worst 43.9 -> bound 55);
+# mean pose 52.1 on every seed (ratio of means 0.79).  The brief hoped for "well below"; the
+# measured margin is ~20 % (see the xfail below for one cause).
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kcs_robot_arm_below_bound(seed):
+    kcs, _ = _arm_errors(seed)
+    assert kcs < 55.0
+
+
+def test_kcs_robot_arm_beats_its_mean_pose_baseline():
+    errs = np.array([_arm_errors(s) for s in SEEDS])
+    assert (errs[:, 0] < errs[:, 1]).all()
+    assert errs[:, 0].mean() < 0.9 * errs[:, 1].mean()
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "BUG camera.py estimate_weak_perspective (start + undamped Gauss-Newton) returns a non-optimal "
+    "camera in frame 29 of the arm, seed 0: scale 83 px/m and RMS 84 px where the least-squares "
+    "optimum has scale 185 px/m and RMS 9.4 px (true scale 176).  kcs.initial_cameras keeps it, "
+    "the bone step then divides that frame's 2D by the too-small scale, so its total bone length "
+    "is 2.67 m against a median of 1.39 m (Prop. 1 violated), and the camera step never recovers "
+    "because the reprojection error is already zero"))
+def test_kcs_robot_arm_keeps_bone_lengths_constant():
+    X, sk = _arm()
+    obs = simulate_observations(X, sk, seed=0)
+    rec = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
+    total = bone_lengths(rec.poses_3d, sk).sum(-1)
+    # the walk: max/median of the total bone length <= 1.02 on every seed
+    assert total.max() / np.median(total) < 1.1
+
+
+# ---------------------------------------------------------------------------------- quadruped
+_QUAD_JOINTS = ("pelvis", "spine", "chest", "neck", "head",
+                "LHip", "LKnee", "LHindFoot", "RHip", "RKnee", "RHindFoot",
+                "LShoulder", "LElbow", "LFrontFoot", "RShoulder", "RElbow", "RFrontFoot")
+_QUAD_PARENTS = (-1, 0, 1, 2, 3, 0, 5, 6, 0, 8, 9, 2, 11, 12, 2, 14, 15)
+# (hip/shoulder joint, attached to, lateral offset (+X = left), gait phase): a trot, diagonal legs in phase
+_QUAD_LEGS = ((5, 0, 0.12, 0.0), (8, 0, -0.12, np.pi), (11, 2, 0.12, np.pi), (14, 2, -0.12, 0.0))
+
+
+def _quad_pose(swing, knee, nod):
+    """Quadruped poses (T, 17, 3), Y up, facing +Z: spine along +Z, legs hanging along -Y.
+
+    swing, knee: (T, 4) leg swing about X at the hip/shoulder and knee/elbow bend, rad.
+    """
+    T = len(nod)
+    X = np.zeros((T, 17, 3))
+    X[:, 1] = [0.0, 0.02, 0.3]
+    X[:, 2] = [0.0, 0.03, 0.6]
+    X[:, 3] = X[:, 2] + rotation_x(nod) @ np.array([0.0, 0.22, 0.15])
+    X[:, 4] = X[:, 3] + rotation_x(nod) @ np.array([0.0, 0.05, 0.18])
+    for k, (j, att, x, _) in enumerate(_QUAD_LEGS):
+        hind = att == 0
+        X[:, j] = X[:, att] + [x, -0.05, 0.0]
+        X[:, j + 1] = X[:, j] + rotation_x(swing[:, k]) @ np.array([0.0, -0.28, 0.0])
+        bend = -knee[:, k] if hind else knee[:, k]        # hind knees bend back, elbows forward
+        X[:, j + 2] = X[:, j + 1] + rotation_x(swing[:, k] + bend) @ np.array([0.0, -0.3, 0.0])
+    return X
+
+
+def _quad(T: int = 90, fps: float = 30.0):
+    t = np.arange(T) / fps
+    w = 2 * np.pi * 1.2 * t
+    phase = np.array([leg[3] for leg in _QUAD_LEGS])
+    swing = 0.45 * np.sin(w[:, None] + phase)
+    knee = 0.35 * (1 + np.sin(w[:, None] + phase + 1.0))
+    X = _quad_pose(swing, knee, 0.3 * np.sin(2 * np.pi * 0.5 * t))
+    X = X @ np.swapaxes(rotation_y(0.6 * np.sin(2 * np.pi * 0.25 * t)), -1, -2)   # turning
+    X[..., 1] += 0.02 * np.sin(2 * w)[:, None]                                     # bounce
+    # standing rest pose with slightly bent knees (0.2 rad; the gait's mean bend is 0.35 rad)
+    rest = _quad_pose(np.zeros((1, 4)), np.full((1, 4), 0.2), np.zeros(1))[0]
+    sk = Skeleton("quadruped", _QUAD_JOINTS, _QUAD_PARENTS, left=(5, 6, 7, 11, 12, 13),
+                  right=(8, 9, 10, 14, 15, 16), rest_pose=rest)
+    return X, sk
+
+
+@lru_cache(maxsize=None)
+def _quad_errors(seed: int) -> tuple[float, float]:
+    X, sk = _quad()
+    obs = simulate_observations(X, sk, seed=seed)
+    rec = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
+    mp = reconstruct_mean_pose(obs.keypoints_2d, sk, obs.confidence)
+    assert np.isfinite(rec.poses_3d).all()
+    h = rec.diagnostics["reprojection_px"]
+    assert h[-1] <= h[0]
+    return float(pa_mpjpe(rec.poses_3d, X).mean()), float(pa_mpjpe(mp.poses_3d, X).mean())
+
+
+def test_quadruped_motion_is_a_rigid_tree_with_symmetric_legs():
+    X, sk = _quad()
+    L = bone_lengths(X, sk)
+    assert np.allclose(L, L[0])
+    assert len(sk.bone_pairs) == 6
+    assert np.allclose([L[0, a] - L[0, b] for a, b in sk.bone_pairs], 0.0)
+
+
+# measured, seeds 0..4: KCS 52.5, 34.2, 46.5, 47.6, 50.7 (mean 46.3; worst 52.5 -> bound 66);
+# mean pose 71.9 on every seed (ratio of means 0.64).  With straight-legged rest pose instead,
+# KCS was 41.5-73.0 against a mean pose of 76.6 (the legs' depth signs are then undetermined).
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kcs_quadruped_below_bound(seed):
+    kcs, _ = _quad_errors(seed)
+    assert kcs < 66.0
+
+
+def test_kcs_quadruped_beats_its_mean_pose_baseline():
+    errs = np.array([_quad_errors(s) for s in SEEDS])
+    assert (errs[:, 0] < errs[:, 1]).all()
+    assert errs[:, 0].mean() < 0.8 * errs[:, 1].mean()
+
+
+# ---------------------------------------------------------------------------------- bad input
+def _good_input():
+    X, sk = _walk()
+    obs = simulate_observations(X[:20], sk, seed=0)
+    return obs.keypoints_2d.copy(), obs.confidence.copy(), sk
+
+
+def test_nan_with_positive_confidence_is_rejected():
+    W, c, sk = _good_input()
+    W[3, 5] = np.nan
+    with pytest.raises(InputError, match=r"non-finite.*frame 3, joint 5 'LKnee'.*confidence to 0"):
+        reconstruct_kcs(W, sk, c)
+    c[3, 5] = 0.0      # the same NaN marked missing is fine
+    assert np.isfinite(reconstruct_kcs(W, sk, c, iterations=1).poses_3d).all()
+
+
+def test_wrong_joint_count_is_rejected():
+    W, c, sk = _good_input()
+    with pytest.raises(InputError, match=r"16 joints per frame.*'h36m17' has 17"):
+        reconstruct_kcs(W[:, :16], sk, c[:, :16])
+    with pytest.raises(InputError, match=r"expected shape \(frames, joints, 2\)"):
+        reconstruct_kcs(W[0], sk)
+
+
+def test_a_single_frame_is_rejected():
+    W, c, sk = _good_input()
+    with pytest.raises(InputError, match=r"1 frame\(s\).*at least 2"):
+        reconstruct_kcs(W[:1], sk, c[:1])
+
+
+def test_a_joint_missing_in_every_frame_is_rejected():
+    W, c, sk = _good_input()
+    c[:, sk.index("LWrist")] = 0.0
+    W[:, sk.index("LWrist")] = np.nan
+    with pytest.raises(InputError, match=r"'LWrist' missing in every frame"):
+        reconstruct_kcs(W, sk, c)
+
+
+def test_a_skeleton_without_rest_pose_needs_an_initial_pose():
+    W, c, sk = _good_input()
+    bare = Skeleton("bare17", sk.joints, sk.parents, sk.left, sk.right)
+    with pytest.raises(InputError, match=r"'bare17' has no rest pose.*initial_pose"):
+        reconstruct_kcs(W, bare, c)
+    rec = reconstruct_kcs(W, bare, c, initial_pose=sk.rest_pose, iterations=1)
+    assert rec.poses_3d.shape == (20, 17, 3)
+    with pytest.raises(InputError, match=r"initial_pose.*\(17, 3\)"):
+        reconstruct_kcs(W, bare, c, initial_pose=np.zeros((16, 3)))
+
+
+@pytest.mark.parametrize("bad", [1.5, -0.1, np.nan])
+def test_confidence_outside_0_1_is_rejected(bad):
+    W, c, sk = _good_input()
+    c[2, 2] = bad
+    with pytest.raises(InputError, match=r"confidence.*\[0, 1\]"):
+        reconstruct_kcs(W, sk, c)
+
+
+def test_confidence_of_the_wrong_shape_is_rejected():
+    W, c, sk = _good_input()
+    with pytest.raises(InputError, match=r"confidence: expected shape \(20, 17\)"):
+        reconstruct_kcs(W, sk, c[:, :16])
+
+
+def test_input_error_is_a_value_error():
+    assert issubclass(InputError, ValueError)

@@ -67,6 +67,42 @@ def _expm_so3(w):
     return np.eye(3) + A * K + B * (K @ K)
 
 
+def _gauss_newton(Wc, Xc, mw, R, s, iterations, gamma, reference):
+    """Gauss-Newton on ``sum_j m_j |Wc_j - s P R x_j|^2 (+ gamma^2 J |K - ref|^2)`` over
+    ``R <- R exp([w]x)`` and ``s``, batched over the first axis.  Returns ``(R, s, residual)``."""
+    T, J, _ = Wc.shape
+    ref = None if reference is None else np.asarray(reference, dtype=np.float64)
+    lam = gamma ** 2 * J
+    sq = np.sqrt(mw)
+    for it in range(iterations):
+        if gamma > 0 and ref is None and it == 2:
+            Kc = s[:, None, None] * R[:, :2]
+            ref = Kc.copy()
+            ref[1:-1] = 0.5 * (Kc[:-2] + Kc[2:])
+            ref[0], ref[-1] = Kc[1] if T > 1 else Kc[0], Kc[-2] if T > 1 else Kc[-1]
+        Y = Xc @ np.swapaxes(R, 1, 2)                    # (T, J, 3) = R x_j
+        r = (Wc - s[:, None, None] * Y[..., :2]) * sq
+        # d(R exp([w]) x)/dw = -R [x]x ; first two rows, times s
+        Jw = -s[:, None, None, None] * np.einsum("tab,tjbc->tjac", R[:, :2], _skew(Xc))   # (T, J, 2, 3)
+        Jac = (np.concatenate([Jw, Y[..., :2, None]], -1) * sq[..., None]).reshape(T, 2 * J, 4)
+        H = np.swapaxes(Jac, 1, 2) @ Jac
+        g = np.swapaxes(Jac, 1, 2) @ r.reshape(T, 2 * J, 1)
+        if gamma > 0 and ref is not None:
+            K = s[:, None, None] * R[:, :2]
+            dK_dw = s[:, None, None, None] * np.einsum("tab,kbc->tack", R[:, :2], _skew(np.eye(3)))  # (T,2,3,3)
+            JK = np.concatenate([dK_dw, R[:, :2][..., None]], -1).reshape(T, 6, 4)
+            H = H + lam * np.swapaxes(JK, 1, 2) @ JK
+            g = g + lam * np.swapaxes(JK, 1, 2) @ (ref - K).reshape(T, 6, 1)
+        delta = np.linalg.solve(H + 1e-9 * np.eye(4), g)[..., 0]
+        R = R @ _expm_so3(delta[:, :3])
+        s = s + delta[:, 3]
+        if np.abs(delta).max() < 1e-10:
+            break
+    Y = Xc @ np.swapaxes(R, 1, 2)
+    res = (((Wc - s[:, None, None] * Y[..., :2]) ** 2) * mw).sum((1, 2))
+    return R, s, res
+
+
 def estimate_weak_perspective(points_2d: np.ndarray, poses_3d: np.ndarray, mask: np.ndarray | None = None, *,
                               iterations: int = 8, gamma: float = 0.0, reference: np.ndarray | None = None,
                               init: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -105,45 +141,25 @@ def estimate_weak_perspective(points_2d: np.ndarray, poses_3d: np.ndarray, mask:
         XtX = np.swapaxes(Xc * mw, 1, 2) @ Xc + 1e-9 * np.eye(3)
         XtW = np.swapaxes(Xc * mw, 1, 2) @ Wc
         K0 = np.swapaxes(np.linalg.solve(XtX, XtW), 1, 2)
-        s = camera_scale(K0)
+        s0, R0 = camera_scale(K0), camera_rotation(K0)
+        # The closed-form start can sit at a saddle (e.g. a planar pose seen face-on, where the
+        # fit has no gradient for tilting): refine it and four starts tilted by +-60 deg about the
+        # image axes, all at once, and keep the best per frame.
+        tilts = np.stack([np.eye(3)] + [_expm_so3(np.array(v, float) * np.deg2rad(60.0))
+                                        for v in ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0))])
+        n = len(tilts)
+        Rc = (tilts[:, None] @ R0[None]).reshape(n * T, 3, 3)
+        sc = np.tile(s0, n)
+        rep = lambda A: np.broadcast_to(A, (n,) + A.shape).reshape((n * T,) + A.shape[1:])
+        Rc, sc, res = _gauss_newton(rep(Wc), rep(Xc), rep(mw), Rc, sc, iterations, 0.0, None)
+        best = res.reshape(n, T).argmin(0)
+        pick = best * T + np.arange(T)
+        R, s = Rc[pick], sc[pick]
+        if gamma > 0:
+            R, s, _ = _gauss_newton(Wc, Xc, mw, R, s, iterations, gamma, reference)
     else:
         K0 = np.asarray(init, dtype=np.float64)
-        s = camera_scale(K0)
-    R = camera_rotation(K0)
-    ref = None if reference is None else np.asarray(reference, dtype=np.float64)
-    lam = gamma ** 2 * J
-
-    for it in range(iterations):
-        if gamma > 0 and ref is None and it == 2:
-            Kc = s[:, None, None] * R[:, :2]
-            ref = Kc.copy()
-            ref[1:-1] = 0.5 * (Kc[:-2] + Kc[2:])
-            ref[0], ref[-1] = Kc[1] if T > 1 else Kc[0], Kc[-2] if T > 1 else Kc[-1]
-        # Residual r_j = Wc_j - s P R x_j; Jacobian wrt (w, s) with R <- R exp([w]x).
-        Y = Xc @ np.swapaxes(R, 1, 2)                    # (T, J, 3) = R x_j
-        pred = s[:, None, None] * Y[..., :2]
-        r = (Wc - pred) * np.sqrt(mw)
-        # d(R exp([w]) x)/dw = -R [x]x ; first two rows, times s
-        Jw = -s[:, None, None, None] * np.einsum("tab,tjbc->tjac", R[:, :2], _skew(Xc))   # (T, J, 2, 3)
-        Js = Y[..., :2, None]                                                            # (T, J, 2, 1)
-        Jac = np.concatenate([Jw, Js], -1) * np.sqrt(mw)[..., None]                      # (T, J, 2, 4)
-        Jac = Jac.reshape(T, 2 * J, 4)
-        H = np.swapaxes(Jac, 1, 2) @ Jac
-        g = np.swapaxes(Jac, 1, 2) @ r.reshape(T, 2 * J, 1)
-        if gamma > 0 and ref is not None:
-            K = s[:, None, None] * R[:, :2]
-            dK_dw = s[:, None, None, None] * np.einsum("tab,kbc->tack", R[:, :2], _skew(np.eye(3)))  # (T,2,3,3)
-            dK_ds = R[:, :2][..., None]
-            JK = np.concatenate([dK_dw, dK_ds], -1).reshape(T, 6, 4)
-            rK = (ref - K).reshape(T, 6, 1)
-            H = H + lam * np.swapaxes(JK, 1, 2) @ JK
-            g = g + lam * np.swapaxes(JK, 1, 2) @ rK
-        H = H + 1e-9 * np.eye(4)
-        delta = np.linalg.solve(H, g)[..., 0]
-        R = R @ _expm_so3(delta[:, :3])
-        s = s + delta[:, 3]
-        if np.abs(delta).max() < 1e-10:
-            break
+        R, s, _ = _gauss_newton(Wc, Xc, mw, camera_rotation(K0), camera_scale(K0), iterations, gamma, reference)
     # a negative scale is the same camera with two rows negated (a rotation by pi about the view axis)
     neg = s < 0
     s = np.abs(s)

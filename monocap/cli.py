@@ -12,7 +12,6 @@ import argparse
 import json
 import sys
 import time
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +36,7 @@ def _skeleton_from_args(args, default):
 def _method_kwargs(args) -> dict:
     kw = {}
     if args.method == "kcs":
-        for name in ("lam", "iterations", "gamma"):
+        for name in ("lam", "iterations", "gamma", "length_slack", "camera_regime"):
             v = getattr(args, name, None)
             if v is not None:
                 kw[name] = v
@@ -115,14 +114,13 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from .io.npz import load_monocap_npz, save_monocap_npz
+    from .io.npz import save_monocap_npz
     from .methods import reconstruct_kcs, reconstruct_mean_depth
     from .metrics import evaluate_all, pa_mpjpe
     from .simulate import simulate_observations
 
-    with resources.as_file(resources.files("monocap.data").joinpath("cmu_35_01_walk.npz")) as f:
-        gt = load_monocap_npz(f)
-    P, sk = gt["poses_3d"], gt["skeleton"]
+    from .data import demo_walk
+    P, sk = demo_walk()
     obs = simulate_observations(P, sk, seed=args.seed, noise_pct=args.noise, occlusion=args.missing)
     print(f"demo: CMU 35_01 walk, {len(P)} frames at 30 Hz, {sk.num_joints} joints ({sk.name}); simulated "
           f"weak-perspective camera seed {args.seed}: azimuth {obs.params['azimuth_deg']:.1f} deg, elevation "
@@ -180,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lam", type=float, help="KCS: nuclear-norm weight (default 0.05)")
     p.add_argument("--iterations", type=int, help="KCS: camera/shape alternations (default 10)")
     p.add_argument("--gamma", type=float, help="KCS: camera flip regulariser, Eq. 4.12 (default 0)")
+    p.add_argument("--length-slack", type=float, help="KCS: softness of the bone-length constraint (default 0.2)")
+    p.add_argument("--camera-regime", choices=["auto", "constant", "varying"],
+                   help="KCS: is the person's image scale constant (e.g. far away) or varying (default auto)")
     p.add_argument("--no-bone-step", action="store_true", help="KCS: literal Algorithm 2 (no bone-length step)")
 
     p = sub.add_parser("evaluate", help="metrics of a predicted npz against a ground-truth npz")
@@ -215,6 +216,9 @@ def main(argv: list[str] | None = None) -> int:
                 "skeletons": cmd_skeletons}
     try:
         return handlers[args.command](args)
+    except BrokenPipeError:            # e.g. `monocap skeletons -v | head`
+        sys.stderr.close()
+        return 0
     except (InputError, ValueError, KeyError) as e:
         msg = e.args[0] if e.args else str(e)
         return _fail(str(msg).splitlines()[0] if msg else type(e).__name__)

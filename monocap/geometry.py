@@ -101,6 +101,6 @@ def procrustes_align(pred: np.ndarray, target: np.ndarray, *, scale: bool = True
         s = np.ones(P.shape[:-2])
     aligned = s[..., None, None] * (P0 @ np.swapaxes(R, -1, -2)) + muQ
     if return_transform:
-        t = muQ[..., 0, :] - s[..., None] * (muP[..., 0, :] @ np.swapaxes(R, -1, -2))
+        t = muQ[..., 0, :] - s[..., None] * (muP @ np.swapaxes(R, -1, -2))[..., 0, :]
         return aligned, (s, R, t)
     return aligned

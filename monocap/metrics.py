@@ -14,6 +14,8 @@ __all__ = ["mpjpe", "pa_mpjpe", "n_mpjpe", "pck3d", "auc", "symmetry_error", "bo
            "thesis_error_e", "evaluate_all"]
 
 _M_TO_MM = 1000.0
+#: Round-off allowance for threshold metrics (an identical pose has ~1e-12 mm error after Procrustes).
+_TOL_MM = 1e-6
 
 
 def _check(pred, gt):
@@ -71,14 +73,14 @@ def _pa_dists(pred, gt, allow_reflection=False):
 
 def pck3d(pred, gt, threshold_mm: float = 150.0, allow_reflection: bool = False) -> float:
     """% of joints within ``threshold_mm`` after PA alignment (over all poses and joints)."""
-    return float((_pa_dists(pred, gt, allow_reflection) <= threshold_mm).mean() * 100.0)
+    return float((_pa_dists(pred, gt, allow_reflection) <= threshold_mm + _TOL_MM).mean() * 100.0)
 
 
 def auc(pred, gt, max_mm: float = 150.0, steps: int = 31, allow_reflection: bool = False) -> float:
     """Mean PCK3D (%) over thresholds ``linspace(0, max_mm, steps)`` after PA alignment."""
     d = _pa_dists(pred, gt, allow_reflection)
     ths = np.linspace(0.0, max_mm, steps)
-    return float(np.mean([(d <= t).mean() for t in ths]) * 100.0)
+    return float(np.mean([(d <= t + _TOL_MM).mean() for t in ths]) * 100.0)
 
 
 _SYM_LIMBS = (("LShoulder", "LElbow", "RShoulder", "RElbow"), ("LElbow", "LWrist", "RElbow", "RWrist"),

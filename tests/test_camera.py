@@ -121,12 +121,6 @@ def test_gamma_keeps_a_smoothly_moving_camera_smooth_on_noisy_data():
 _PLANAR = np.array([[0, 0, 0], [0, 0.4, 0], [0, 0.69, 0.2], [0, 0.85, 0.45], [0, 0.96, 0.62], [0, 1.02, 0.72]], float)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG camera.py estimate_weak_perspective: for a planar 3D pose the closed-form start K0 = W X^+ "
-    "(min-norm solution) has both rows in the pose plane, so the start views the plane face-on, a "
-    "stationary point of the data term in the two tilt directions; the undamped Gauss-Newton stays "
-    "there or converges elsewhere.  With noise-free 2D from 200 random cameras, 29 % of frames keep "
-    "an RMS residual > 1e-3 x scale (up to 0.49 x scale) although an exact camera exists"))
 def test_estimate_recovers_a_known_camera_for_a_planar_pose():
     rng = np.random.default_rng(0)
     T = 200
@@ -137,6 +131,23 @@ def test_estimate_recovers_a_known_camera_for_a_planar_pose():
     K_, t_ = estimate_weak_perspective(W, _PLANAR)
     rms = np.sqrt(((weak_perspective_project(_PLANAR, K_, t_) - W) ** 2).sum(-1).mean(-1))
     assert (rms / s).max() < 1e-6
+
+
+def test_estimate_reaches_the_least_squares_minimum_for_a_mismatched_pose():
+    rng = np.random.default_rng(0)
+    T = 200
+    X0 = SK.rest_pose
+    seen = X0 + 0.2 * rng.normal(size=(T, 17, 3))      # the 2D comes from a different pose
+    s = rng.uniform(50.0, 500.0, T)
+    K = s[:, None, None] * random_rotation(rng, (T,))[:, :2]
+    W = weak_perspective_project(seen, K, rng.uniform(-100.0, 100.0, (T, 2)))
+
+    def rms(K_, t_):
+        return np.sqrt(((weak_perspective_project(X0, K_, t_) - W) ** 2).sum(-1).mean(-1))
+
+    default = rms(*estimate_weak_perspective(W, X0))
+    from_truth = rms(*estimate_weak_perspective(W, X0, init=K, iterations=30))
+    assert (default <= 1.05 * from_truth).all()
 
 
 def test_estimate_rejects_bad_shapes():

@@ -86,9 +86,6 @@ def test_procrustes_recovers_scale_and_rotation_for_a_batch():
     assert np.allclose(s_, s, rtol=1e-10) and np.allclose(R_, R, atol=1e-10)
 
 
-@pytest.mark.xfail(strict=True, reason="BUG geometry.py:104: `muP[..., 0, :] @ swapaxes(R)` multiplies a (B, 3) "
-                   "matrix by a (B, 3, 3) stack, so for batched input t has shape (B, B, 3) (or the call raises "
-                   "for two leading dims) instead of (B, 3)")
 @pytest.mark.parametrize("batch", [(3,), (4, 5)])
 def test_procrustes_returns_the_translation_for_a_batch(batch):
     rng = np.random.default_rng(7)

@@ -105,9 +105,6 @@ def test_pck_is_100_for_identical_poses():
     assert pck3d(gt, gt, threshold_mm=1.0) == 100.0
 
 
-@pytest.mark.xfail(strict=True, reason="BUG metrics.py auc(): thresholds linspace(0, max_mm, 31) include 0 and "
-                   "the test is d <= t; after Procrustes an identical pose has d ~ 1e-12 mm, not 0, so PCK@0 "
-                   "is ~0 and auc(gt, gt) = 96.8 instead of 100")
 def test_auc_is_100_for_identical_poses():
     gt = _gt(T=100)
     assert auc(gt, gt) == pytest.approx(100.0)

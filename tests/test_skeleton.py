@@ -95,7 +95,7 @@ def test_rest_pose_is_root_centred_and_left_right_symmetric(name):
     mirrored = rp[sk.flip_indices()] * np.array([-1.0, 1.0, 1.0])
     assert np.abs(mirrored - rp).max() < 0.03
     # Convention of the module docstring: the person's left side at +X, Y up.
-    assert rp[list(sk.left), 0].mean() > 0.05 > -0.05 > rp[list(sk.right), 0].mean()
+    assert rp[list(sk.left), 0].mean() > 0.05 and rp[list(sk.right), 0].mean() < -0.05
     assert 1.0 < np.ptp(rp[:, 1]) < 2.2
 
 

@@ -124,11 +124,8 @@ def run(argv: list[str] | None = None) -> int:
 
 def scaling(frames=(100, 1000, 10000), seed: int = 0) -> None:
     """KCS runtime against sequence length (the embedded walk tiled, one simulated camera)."""
-    from ..io.npz import load_monocap_npz
-    from importlib import resources
-    sk = get_skeleton("h36m17")
-    with resources.as_file(resources.files("monocap.data").joinpath("cmu_35_01_walk.npz")) as p:
-        P = load_monocap_npz(p)["poses_3d"]
+    from ..data import demo_walk
+    P, sk = demo_walk()
     rows = []
     for T in frames:
         reps = int(np.ceil(T / len(P)))

@@ -1,7 +1,9 @@
 """Where the shared (not redistributable) data sets live.
 
-The data folder is never part of the package: Human3.6M and the CMU files are research-only
-(../shared/data/h36m/README.md), so code and tests find them at run time and skip when absent.
+The data folder is never part of the package: Human3.6M and LSP are research-only and may not be
+redistributed (../shared/data/h36m/README.md); the CMU files are free for all uses, but only small
+excerpts are embedded (monocap/data).  Code and tests find the folder at run time and skip when
+it is absent.
 """
 from __future__ import annotations
 

@@ -6,21 +6,28 @@ Model (Eq. 4.31, rows form): ``X_t = X_0 + dX_t``, bones ``B_t = C^T X_t`` (Eq. 
 observation ``W_t = X_t K_t^T + t_t`` with a weak-perspective camera ``K_t`` per frame.
 Algorithm 2 alternates
 
-1. **camera step** (Eq. 4.50-4.53): per frame, the weak-perspective camera that best explains the
-   2D given the current 3D pose (:func:`monocap.camera.estimate_weak_perspective`);
-2. **shape step** (Eq. 4.47): singular value thresholding (Cai et al. 2010, thesis ref. [12]) on the
-   stacked deformation in the kinematic chain space, ``min ||dB||_* + 1/(2 lam) ||reprojection||^2``,
-   solved by proximal gradient (FISTA) whose proximal map is the SVT of Eq. 4.48-4.49;
-3. **bone step** (Prop. 1, the constraint the nuclear norm relaxes): the diagonal of
-   ``Psi = B^T B`` (Eq. 4.37) is held constant over time by giving every bone the depth that
-   restores its sequence length while keeping its observed image-plane components.
+1. **shape step** (Eq. 4.47): ``min 1/2 ||reprojection||^2 + lam ||dB-hat||_*`` over the tree-bone
+   deformations, by proximal gradient (FISTA) whose proximal map is the singular value
+   thresholding of Eq. 4.48-4.49 (Cai et al. 2010, thesis ref. [12]).  ``dB-hat`` has one row per
+   frame and the ``3 b`` bone coordinates as columns.  ``lam`` grows with the 2D noise, which is
+   estimated from the data (:func:`estimate_noise_px`).  Extra rigid links of the skeleton
+   (Sec. 4.2.6.3) add a soft length-constancy term here.
+2. **bone step** (Prop. 1, the constraint that the nuclear norm relaxes): ``diag(Psi)``
+   (Eq. 4.37) is held (softly) constant over time.  Each bone keeps its image-plane part and gets
+   the depth that restores its sequence length; the depth's sign is chosen per bone by a
+   Viterbi pass that makes the depth trajectory smooth (a bone crosses the image plane rather
+   than bouncing off it), anchored on the current estimate.
+3. **camera step** (Eq. 4.50-4.53): per frame, the weak-perspective camera that best explains the
+   2D given the current pose (:func:`monocap.camera.estimate_weak_perspective`).
 
-Step 3 is monocap's addition.  Without it (``bone_step=False``, the literal Algorithm 2) no
-update ever moves a joint along the viewing ray: the SVT of a matrix whose per-frame blocks lie
-in the camera's image plane stays in that plane, so depth comes only from ``X_0`` rotated by the
-camera.  The benchmark reports both variants.  The stacked matrix ``dB-hat`` has one row per
-frame and the ``3 b`` bone coordinates as columns (the camera-independent layout of Dai et al.
-2012, which lets low rank couple the depth of one frame with the image coordinates of another).
+Step 2 is monocap's addition.  Without it (``bone_step=False``, the literal Algorithm 2) no
+update moves a joint along the viewing ray: the data term only constrains the image-plane
+components of each frame, and the SVT of a matrix built from those gradients stays in those
+planes, so depth comes only from ``X_0`` rotated by the camera; the benchmark shows that
+variant landing on the "mean-pose depth" baseline, as expected.  The thesis's printed
+Prop. 1 ("||B||_* = trace(sqrt(Psi)) is constant") does not hold in general (trace(Psi) is
+constant, the sum of singular values is not), which is another reason to enforce the
+bone lengths themselves.
 """
 from __future__ import annotations
 
@@ -54,17 +61,11 @@ def _svt(M: np.ndarray, tau: float) -> tuple[np.ndarray, int]:
 def initial_cameras(W: np.ndarray, mask: np.ndarray, X0: np.ndarray, gamma: float = 0.0):
     """Cameras fitted to the initial pose ``X0`` ``(J, 3)`` in every frame (Eq. 4.30).
 
-    A weak-perspective camera cannot tell a pose from its depth mirror image; the mirror of X0
-    (``z -> -z``) is tried as well and the better-fitting of the two kept per sequence.
+    (A weak-perspective camera cannot tell a pose from its depth mirror image: ``K diag(1, 1, -1)``
+    fits the mirrored pose exactly as well, so the mirror is not tried.)
     """
-    best = None
-    for flip in (1.0, -1.0):
-        Xi = X0 * np.array([1.0, 1.0, flip])
-        K, t = estimate_weak_perspective(W, Xi, mask, gamma=gamma)
-        err = _reproj_rms(W, mask, np.broadcast_to(Xi, W.shape[:2] + (3,)), K, t)
-        if best is None or err < best[0]:
-            best = (err, Xi, K, t)
-    return best[1], best[2], best[3]
+    K, t = estimate_weak_perspective(W, X0, mask, gamma=gamma)
+    return X0, K, t
 
 
 def _reproj_rms(W, m, X, K, t) -> float:
@@ -89,11 +90,29 @@ def estimate_noise_px(W: np.ndarray, mask: np.ndarray) -> float:
     return float(np.median(np.abs(v - np.median(v))) / 0.6745 / np.sqrt(6.0))
 
 
-def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
+def reconstruct_kcs(*args, **kwargs) -> Reconstruction:
+    """Reconstruct a 3D sequence from 2D keypoints with the KCS method (see :func:`_reconstruct_kcs`)."""
+    with _single_blas_thread():
+        return _reconstruct_kcs(*args, **kwargs)
+
+
+def _single_blas_thread():
+    """BLAS on one thread: the matrices here are tiny (48 x 48 eigh: 0.4 ms on one OpenBLAS
+    thread, 16 ms with its default threading on a 2-core machine)."""
+    try:
+        from threadpoolctl import threadpool_limits
+        return threadpool_limits(limits=1, user_api="blas")
+    except ImportError:  # optional speed-up only
+        import contextlib
+        return contextlib.nullcontext()
+
+
+def _reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                     initial_pose: np.ndarray | None = None, lam: float = 0.05, noise_lam: float = 20.0,
                     iterations: int = 10, svt_iterations: int = 20, bone_step: bool = True,
                     length_slack: float = 0.2, sign_prior: float = 0.01, camera_regime: str = "auto",
-                    gamma: float = 0.0, tol: float = 1e-4, verbose: bool = False) -> Reconstruction:
+                    extra_weight: float = 0.2, gamma: float = 0.0, tol: float = 1e-4,
+                    verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints with the KCS method (Algorithm 2).
 
     Args:
@@ -119,6 +138,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             over 30 frames and ``length_slack`` is used as given), ``"varying"`` (perspective
             camera, person moving in depth: scales smoothed over 2 frames, 10 x ``length_slack``),
             or ``"auto"``: decided from the first camera fit (:func:`scale_regime`).
+        extra_weight: weight of the length constancy of the skeleton's ``extra_bones`` (rigid
+            links outside the tree, Sec. 4.2.6.3; their length need not be known).
         gamma: camera flip regulariser (Eq. 4.12), 0 = off.
         tol: stop when the relative change of the reprojection error is below this.
     Returns:
@@ -160,6 +181,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     history = [_reproj_rms(Wn, m, X, K, tr) * spread]
     ranks: list[int] = []
     both = np.stack([m[:, p] * m[:, c] > 0 for p, c in skeleton.bones[:nt]], 1)   # (T, b) bone observed
+    ea = np.array([a for a, _ in skeleton.extra_bones], dtype=int)
+    eb = np.array([b for _, b in skeleton.extra_bones], dtype=int)
     rank = 0
     regime = None
 
@@ -169,10 +192,22 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         Y, dB_prev, a = dB.copy(), dB.copy(), 1.0
         # Lipschitz constant of the data-term gradient w.r.t. dB: max_t s_t^2 * ||D||_2^2
         L = float((camera_scale(K) ** 2).max() * np.linalg.norm(Dm, 2) ** 2) + 1e-12
+        if ea.size:
+            # extra rigid links (Sec. 4.2.6.3): their lengths, unknown, are the current medians
+            le2 = np.median(((X[:, ea] - X[:, eb]) ** 2).sum(-1), axis=0)          # (e,)
+            w_extra = extra_weight * float(np.median(camera_scale(K))) ** 2 / max(float(le2.mean()), 1e-12)
+            L += 8.0 * w_extra * float(le2.max()) * np.linalg.norm(Dm, 2) ** 2
         for _ in range(svt_iterations):
             Xy = X0 + DT @ Y.reshape(T, -1, 3)
             r = (weak_perspective_project(Xy, K, tr) - Wn) * m[..., None]        # (T, J, 2)
-            gB = (Dm @ (r @ K)).reshape(T, -1)
+            gX = r @ K
+            if ea.size:
+                # gradient of w/4 sum (|x_a - x_b|^2 - l^2)^2, the extra links' length constancy
+                d = Xy[:, ea] - Xy[:, eb]
+                gd = w_extra * ((d ** 2).sum(-1) - le2)[..., None] * d
+                np.add.at(gX, (slice(None), ea), gd)
+                np.add.at(gX, (slice(None), eb), -gd)
+            gB = (Dm @ gX).reshape(T, -1)
             dB_new, rank = _svt(Y - gB / L, lam_used / L)
             a_new = (1 + np.sqrt(1 + 4 * a * a)) / 2
             Y = dB_new + ((a - 1) / a_new) * (dB_new - dB_prev)
@@ -211,7 +246,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             "noise_px": noise_px, "lam": lam_used, "camera_regime": regime, "runtime_s": time.perf_counter() - t_start,
             "options": {"lam": lam, "noise_lam": noise_lam, "iterations": iterations,
                         "svt_iterations": svt_iterations, "bone_step": bone_step, "length_slack": length_slack,
-                        "sign_prior": sign_prior, "camera_regime": camera_regime, "gamma": gamma}}
+                        "sign_prior": sign_prior, "camera_regime": camera_regime, "extra_weight": extra_weight,
+                        "gamma": gamma}}
     return Reconstruction(poses_3d=X, cameras=K_px, translations=t_px, skeleton=skeleton, diagnostics=diag)
 
 

@@ -2,13 +2,12 @@
 from __future__ import annotations
 
 from functools import lru_cache
-from importlib import resources
 
 import numpy as np
 import pytest
 
 from monocap.camera import camera_rotation
-from monocap.io.npz import load_monocap_npz
+from monocap.data import demo_walk
 from monocap.methods import METHODS
 from monocap.methods.base import InputError
 from monocap.methods.baselines import reconstruct_mean_depth, reconstruct_mean_pose
@@ -19,11 +18,7 @@ from monocap.skeleton import Skeleton
 SEEDS = range(5)
 
 
-@lru_cache(maxsize=None)
-def _walk():
-    with resources.as_file(resources.files("monocap.data").joinpath("cmu_35_01_walk.npz")) as p:
-        d = load_monocap_npz(p)
-    return d["poses_3d"], d["skeleton"]
+_walk = demo_walk
 
 
 @lru_cache(maxsize=None)

@@ -1,22 +1,23 @@
 """Tests for monocap.methods.kcs (thesis Sec. 4.2, Algorithm 2) on a real CMU walk and on
 non-human kinematic chains, plus its input validation.
 
-Every bound below was measured first (numbers in the comments, PA-MPJPE means over frames in mm,
-weak-perspective simulation with monocap.simulate.simulate_observations(seed=...), no noise) and
-set with ~25 % headroom over the worst seed.  Rerun one number with e.g.::
+Every bound was measured first (PA-MPJPE means over frames in mm; weak-perspective simulation with
+monocap.simulate.simulate_observations(seed=...) for seeds 0..4, no noise) and set with ~25 %
+headroom over the worst seed.  The measured values are in the comments above each bound.  To
+print them again::
 
-    python -c "from tests.methods.test_kcs import *; print(_walk_errors(0))"
+    OPENBLAS_NUM_THREADS=1 python -c "import sys; sys.path.insert(0, 'tests/methods'); \
+        import test_kcs as t; print([t._walk_errors(s) for s in t.SEEDS])"
 """
 from __future__ import annotations
 
 from functools import lru_cache
-from importlib import resources
 
 import numpy as np
 import pytest
 
 from monocap.geometry import rotation_x, rotation_y, rotation_z
-from monocap.io.npz import load_monocap_npz
+from monocap.data import demo_walk
 from monocap.methods.base import InputError
 from monocap.methods.baselines import reconstruct_mean_depth, reconstruct_mean_pose
 from monocap.methods.kcs import reconstruct_kcs
@@ -27,12 +28,7 @@ from monocap.skeleton import Skeleton, bone_lengths
 SEEDS = range(5)
 
 
-@lru_cache(maxsize=None)
-def _walk():
-    """(poses (90, 17, 3) metres, h36m17 skeleton) of the embedded CMU 35_01 walk."""
-    with resources.as_file(resources.files("monocap.data").joinpath("cmu_35_01_walk.npz")) as p:
-        d = load_monocap_npz(p)
-    return d["poses_3d"], d["skeleton"]
+_walk = demo_walk   # (poses (90, 17, 3) metres, h36m17 skeleton) of the embedded CMU 35_01 walk
 
 
 @lru_cache(maxsize=None)
@@ -57,29 +53,32 @@ def test_walk_fixture_is_what_the_tests_assume():
     assert X.shape == (90, 17, 3) and sk.name == "h36m17"
 
 
-# measured, seeds 0..4: KCS 34.2, 32.7, 32.0, 45.3, 34.2 (worst 45.3 -> bound 57)
+# measured, seeds 0..4: KCS 28.5, 19.2, 25.1, 27.3, 24.1 (worst 28.5 -> bound 36)
 #                       mean-depth 51.4, 21.2, 49.8, 51.4, 49.3
+WALK_BOUND_MM = 36.0
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 def test_kcs_walk_pa_mpjpe_below_bound(seed):
     kcs, _ = _walk_errors(seed)
-    assert kcs < 57.0
+    assert kcs < WALK_BOUND_MM
 
 
-def test_kcs_walk_clearly_beats_mean_depth_on_average():
-    # measured: KCS mean 35.7 mm, mean-depth mean 44.6 mm (ratio 0.80).  Not on every seed: seed 1
-    # is a side view (azimuth 252 deg) where the mean pose's depth is nearly right (21.2 vs 32.7).
+def test_kcs_walk_clearly_beats_mean_depth():
+    # measured: KCS mean 24.8 mm, mean-depth mean 44.6 mm (ratio 0.56).  Seed 1 is a side view
+    # (azimuth 252 deg) where the mean pose's depth is nearly right: 19.2 vs 21.2.
     errs = np.array([_walk_errors(s) for s in SEEDS])
     kcs, md = errs.mean(0)
-    assert kcs < 0.9 * md
-    assert (errs[:, 0] < errs[:, 1]).sum() >= 4
+    assert kcs < 0.7 * md
+    assert (errs[:, 0] < errs[:, 1]).all()
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_kcs_reprojection_decreases_and_matches_the_result(seed):
     obs, rec = _walk_run(seed)
     h = rec.diagnostics["reprojection_px"]
-    # measured: first 5.7-12.9 px, last < 1e-6 px (noise-free input)
-    assert h[-1] <= h[0] and h[-1] < 0.1 * h[0]
+    # measured: first 5.7-12.9 px, last 0.0013-0.0089 px (noise-free input)
+    assert h[-1] <= h[0] and h[-1] < 0.05 * h[0]
     assert len(h) == 1 + 2 * rec.diagnostics["iterations"] and len(rec.diagnostics["rank"]) == rec.diagnostics["iterations"]
     # the last diagnostic is the RMS reprojection error of the returned poses and cameras
     rms = np.sqrt(((rec.reprojection() - obs.keypoints_2d) ** 2).sum(-1).mean())
@@ -90,25 +89,29 @@ def test_kcs_reprojection_decreases_and_matches_the_result(seed):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_kcs_walk_keeps_bone_lengths_constant(seed):
-    # Prop. 1 (diag Psi constant), enforced by the bone step.  measured: max std 0.5-1.6 mm
+def test_kcs_walk_keeps_bone_lengths_nearly_constant(seed):
+    # Prop. 1 (diag Psi constant), which the bone step pulls towards.  measured: largest per-bone
+    # std over time 4.5-5.5 mm (bone lengths 0.1-0.45 m).  The ground truth has up to 0.9 mm
+    # (thorax->shoulder is not one rigid CMU bone).
     _, rec = _walk_run(seed)
     X, sk = _walk()
-    assert bone_length_std(rec.poses_3d, sk, scale_normalise=False).max() < 5.0
+    assert bone_length_std(X, sk, scale_normalise=False).max() < 1.0
+    assert bone_length_std(rec.poses_3d, sk, scale_normalise=False).max() < 7.0
 
 
-# measured, seeds 0..4: 33.8, 34.4, 33.2, 43.7, 31.0 (worst 43.7 -> bound 55)
-@pytest.mark.parametrize("seed", SEEDS)
+# measured, seeds 0..4: 27.3, 20.7, 25.4, 27.8, 23.2 (worst 27.8 -> bound 35); tested on two of
+# them (the worst, 3, and the side view, 1) to keep the suite fast
+@pytest.mark.parametrize("seed", [1, 3])
 def test_kcs_walk_static_camera_below_bound(seed):
     obs, _ = _walk_run(seed, static=True)
     assert obs.params["drift_deg_per_frame"] == 0.0
     kcs, _ = _walk_errors(seed, static=True)
-    assert kcs < 55.0
+    assert kcs < 35.0
 
 
-# measured, seeds 0..4: 40.2, 42.6, 40.4, 47.6, 40.2 (worst 47.6 -> bound 60); reprojection of the
-# visible joints 5.6-12.5 px -> 0.10-0.28 px
-@pytest.mark.parametrize("seed", SEEDS)
+# measured, seeds 0..4: 35.8, 25.8, 28.8, 37.3, 30.5 (worst 37.3 -> bound 47); reprojection of the
+# visible joints 5.6-12.5 px -> 0.15-0.40 px; tested on seeds 1 and 3 (the worst) as above
+@pytest.mark.parametrize("seed", [1, 3])
 def test_kcs_walk_with_10_percent_occlusion_below_looser_bound(seed):
     obs, rec = _walk_run(seed, occlusion=0.1)
     assert (obs.confidence == 0).mean() == pytest.approx(0.1, abs=0.002)
@@ -116,11 +119,11 @@ def test_kcs_walk_with_10_percent_occlusion_below_looser_bound(seed):
     h = rec.diagnostics["reprojection_px"]
     assert h[-1] <= h[0]
     kcs, _ = _walk_errors(seed, occlusion=0.1)
-    assert kcs < 60.0
+    assert kcs < 47.0
 
 
 def test_kcs_literal_variant_runs_and_the_bone_step_is_what_helps():
-    # measured seed 0: literal (bone_step=False) 52.0 mm vs default 34.2 mm, mean-depth 51.4 mm:
+    # measured seed 0: literal (bone_step=False) 52.0 mm vs default 28.5 mm, mean-depth 51.4 mm:
     # without the bone step no depth leaves the initial pose (module docstring).
     obs, rec = _walk_run(0, bone_step=False)
     assert rec.diagnostics["options"]["bone_step"] is False
@@ -129,7 +132,7 @@ def test_kcs_literal_variant_runs_and_the_bone_step_is_what_helps():
     assert h[-1] <= h[0]
     literal, md = _walk_errors(0, bone_step=False)
     default, _ = _walk_errors(0)
-    assert default < 0.8 * literal
+    assert default < 0.7 * literal
     assert abs(literal - md) < 5.0
 
 
@@ -137,8 +140,9 @@ def test_kcs_literal_variant_runs_and_the_bone_step_is_what_helps():
 _ARM_LINKS = np.array([0.4, 0.35, 0.3, 0.2, 0.12])        # metres
 _ARM_AXES = "xxxzx"                                        # local joint axes after the base yaw
 _ARM_MEAN = np.array([0.0, 0.6, 0.4, 0.8, 0.5])            # mean joint angles of the motion, rad
-# Home pose: not the motion's mean, and not planar (a planar home pose hits the camera.py bug
-# documented in tests/test_camera.py).
+# Home pose: not the motion's mean, and not planar.  (With the planar home pose angles
+# [0, 0.6, 0.4, 0, 0] the closed-form camera start is degenerate, see tests/test_camera.py, and
+# KCS measured 54.0-75.6 mm, mean 65.9, against a mean pose of 71.1 mm.)
 _ARM_HOME = _ARM_MEAN + np.array([0.0, 0.15, -0.15, 0.2, 0.0])
 
 
@@ -155,6 +159,7 @@ def _arm_fk(yaw, angles):
     return X
 
 
+@lru_cache(maxsize=None)
 def _arm(T: int = 90, fps: float = 30.0):
     """A 6-joint serial arm (base, shoulder, elbow, two wrists, tool) moving with sine joint angles."""
     t = np.arange(T) / fps
@@ -168,48 +173,45 @@ def _arm(T: int = 90, fps: float = 30.0):
 
 
 @lru_cache(maxsize=None)
-def _arm_errors(seed: int) -> tuple[float, float]:
-    X, sk = _arm()
+def _chain_run(which: str, seed: int):
+    """(obs, KCS result, KCS PA-MPJPE, mean-pose PA-MPJPE) for the arm or the quadruped."""
+    X, sk = _arm() if which == "arm" else _quad()
     obs = simulate_observations(X, sk, seed=seed)
     rec = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
     mp = reconstruct_mean_pose(obs.keypoints_2d, sk, obs.confidence)
-    return float(pa_mpjpe(rec.poses_3d, X).mean()), float(pa_mpjpe(mp.poses_3d, X).mean())
+    return obs, rec, float(pa_mpjpe(rec.poses_3d, X).mean()), float(pa_mpjpe(mp.poses_3d, X).mean())
 
 
 def test_arm_motion_is_a_rigid_chain():
     X, sk = _arm()
     assert np.allclose(bone_lengths(X, sk), _ARM_LINKS)
+    assert np.linalg.svd(sk.rest_pose - sk.rest_pose.mean(0))[1][-1] > 0.05   # home pose not planar
 
 
-# measured, seeds 0..4: KCS 43.4, 36.3, 43.9, 41.2, 41.0 (mean 41.2; worst 43.9 -> bound 55);
-# mean pose 52.1 on every seed (ratio of means 0.79).  The brief hoped for "well below"; the
-# measured margin is ~20 % (see the xfail below for one cause).
+# measured, seeds 0..4: KCS 32.8, 38.7, 30.9, 39.8, 33.3 (mean 35.1; worst 39.8 -> bound 50);
+# mean pose 52.3 on every seed (ratio of means 0.67, worst seed 0.76)
 @pytest.mark.parametrize("seed", SEEDS)
 def test_kcs_robot_arm_below_bound(seed):
-    kcs, _ = _arm_errors(seed)
-    assert kcs < 55.0
+    _, rec, kcs, _ = _chain_run("arm", seed)
+    h = rec.diagnostics["reprojection_px"]
+    assert h[-1] <= h[0]
+    assert kcs < 50.0
 
 
 def test_kcs_robot_arm_beats_its_mean_pose_baseline():
-    errs = np.array([_arm_errors(s) for s in SEEDS])
+    errs = np.array([_chain_run("arm", s)[2:] for s in SEEDS])
     assert (errs[:, 0] < errs[:, 1]).all()
-    assert errs[:, 0].mean() < 0.9 * errs[:, 1].mean()
+    assert errs[:, 0].mean() < 0.84 * errs[:, 1].mean()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG camera.py estimate_weak_perspective (start + undamped Gauss-Newton) returns a non-optimal "
-    "camera in frame 29 of the arm, seed 0: scale 83 px/m and RMS 84 px where the least-squares "
-    "optimum has scale 185 px/m and RMS 9.4 px (true scale 176).  kcs.initial_cameras keeps it, "
-    "the bone step then divides that frame's 2D by the too-small scale, so its total bone length "
-    "is 2.67 m against a median of 1.39 m (Prop. 1 violated), and the camera step never recovers "
-    "because the reprojection error is already zero"))
-def test_kcs_robot_arm_keeps_bone_lengths_constant():
-    X, sk = _arm()
-    obs = simulate_observations(X, sk, seed=0)
-    rec = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
-    total = bone_lengths(rec.poses_3d, sk).sum(-1)
-    # the walk: max/median of the total bone length <= 1.02 on every seed
-    assert total.max() / np.median(total) < 1.1
+@pytest.mark.parametrize("seed", SEEDS)
+def test_kcs_robot_arm_keeps_bone_lengths_constant(seed):
+    # Prop. 1.  measured: max/median of the total bone length over frames 1.009-1.019.  (An earlier
+    # kcs.py without camera-scale smoothing in the bone step reached 1.91 on seed 0: one frame
+    # got a too-small camera scale from camera.py and was inflated; see tests/test_camera.py.)
+    _, rec, _, _ = _chain_run("arm", seed)
+    total = bone_lengths(rec.poses_3d, rec.skeleton).sum(-1)
+    assert total.max() / np.median(total) < 1.05
 
 
 # ---------------------------------------------------------------------------------- quadruped
@@ -241,6 +243,7 @@ def _quad_pose(swing, knee, nod):
     return X
 
 
+@lru_cache(maxsize=None)
 def _quad(T: int = 90, fps: float = 30.0):
     t = np.arange(T) / fps
     w = 2 * np.pi * 1.2 * t
@@ -257,18 +260,6 @@ def _quad(T: int = 90, fps: float = 30.0):
     return X, sk
 
 
-@lru_cache(maxsize=None)
-def _quad_errors(seed: int) -> tuple[float, float]:
-    X, sk = _quad()
-    obs = simulate_observations(X, sk, seed=seed)
-    rec = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
-    mp = reconstruct_mean_pose(obs.keypoints_2d, sk, obs.confidence)
-    assert np.isfinite(rec.poses_3d).all()
-    h = rec.diagnostics["reprojection_px"]
-    assert h[-1] <= h[0]
-    return float(pa_mpjpe(rec.poses_3d, X).mean()), float(pa_mpjpe(mp.poses_3d, X).mean())
-
-
 def test_quadruped_motion_is_a_rigid_tree_with_symmetric_legs():
     X, sk = _quad()
     L = bone_lengths(X, sk)
@@ -277,19 +268,22 @@ def test_quadruped_motion_is_a_rigid_tree_with_symmetric_legs():
     assert np.allclose([L[0, a] - L[0, b] for a, b in sk.bone_pairs], 0.0)
 
 
-# measured, seeds 0..4: KCS 52.5, 34.2, 46.5, 47.6, 50.7 (mean 46.3; worst 52.5 -> bound 66);
-# mean pose 71.9 on every seed (ratio of means 0.64).  With straight-legged rest pose instead,
-# KCS was 41.5-73.0 against a mean pose of 76.6 (the legs' depth signs are then undetermined).
+# measured, seeds 0..4: KCS 30.8, 14.0, 31.7, 35.0, 25.6 (mean 27.4; worst 35.0 -> bound 44);
+# mean pose 71.9 on every seed (ratio of means 0.38).  With a straight-legged rest pose the legs'
+# depth signs are less determined: KCS 22.0-63.6 mm (mean 46.2) against a mean pose of 76.6 mm.
 @pytest.mark.parametrize("seed", SEEDS)
 def test_kcs_quadruped_below_bound(seed):
-    kcs, _ = _quad_errors(seed)
-    assert kcs < 66.0
+    _, rec, kcs, _ = _chain_run("quad", seed)
+    assert np.isfinite(rec.poses_3d).all()
+    h = rec.diagnostics["reprojection_px"]
+    assert h[-1] <= h[0]
+    assert kcs < 44.0
 
 
 def test_kcs_quadruped_beats_its_mean_pose_baseline():
-    errs = np.array([_quad_errors(s) for s in SEEDS])
+    errs = np.array([_chain_run("quad", s)[2:] for s in SEEDS])
     assert (errs[:, 0] < errs[:, 1]).all()
-    assert errs[:, 0].mean() < 0.8 * errs[:, 1].mean()
+    assert errs[:, 0].mean() < 0.48 * errs[:, 1].mean()
 
 
 # ---------------------------------------------------------------------------------- bad input

@@ -3,12 +3,16 @@ returns a :class:`~monocap.methods.base.Reconstruction`; :data:`METHODS` maps CL
 from .base import InputError, Reconstruction, check_observations
 from .baselines import reconstruct_mean_depth, reconstruct_mean_pose
 from .kcs import reconstruct_kcs
+from .pca import reconstruct_pca, reconstruct_pca_periodic
 
 METHODS = {
     "kcs": reconstruct_kcs,
     "mean-pose": reconstruct_mean_pose,
     "mean-depth": reconstruct_mean_depth,
+    "pca": reconstruct_pca,
+    "pca-periodic": reconstruct_pca_periodic,
 }
 
 __all__ = ["InputError", "Reconstruction", "check_observations", "reconstruct_kcs", "reconstruct_mean_pose",
-           "reconstruct_mean_depth", "METHODS"]
+           "reconstruct_mean_depth", "reconstruct_pca",
+           "reconstruct_pca_periodic", "METHODS"]

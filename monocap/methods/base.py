@@ -6,13 +6,32 @@ input is validated, so that every method rejects bad input with the same clear m
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..skeleton import Skeleton
 
-__all__ = ["Reconstruction", "check_observations", "InputError"]
+__all__ = ["Reconstruction", "check_observations", "InputError", "single_blas_thread"]
+
+
+def single_blas_thread(fn):
+    """Run ``fn`` with BLAS limited to one thread (threadpoolctl).
+
+    The methods' matrices are tiny (a 48 x 48 ``eigh`` takes 0.4 ms on one OpenBLAS thread and
+    16 ms with OpenBLAS's default threading on a 2-core machine); batch work is parallelised by
+    processes instead (``monocap.bench.common.parallel_map``).
+    """
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            from threadpoolctl import threadpool_limits
+        except ImportError:  # a speed-up only
+            return fn(*args, **kwargs)
+        with threadpool_limits(limits=1, user_api="blas"):
+            return fn(*args, **kwargs)
+    return wrapper
 
 
 class InputError(ValueError):

@@ -37,7 +37,7 @@ import numpy as np
 
 from ..camera import camera_rotation, camera_scale, estimate_weak_perspective, weak_perspective_project
 from ..skeleton import Skeleton
-from .base import InputError, Reconstruction, check_observations
+from .base import InputError, Reconstruction, check_observations, single_blas_thread
 
 __all__ = ["reconstruct_kcs", "initial_cameras"]
 
@@ -90,24 +90,8 @@ def estimate_noise_px(W: np.ndarray, mask: np.ndarray) -> float:
     return float(np.median(np.abs(v - np.median(v))) / 0.6745 / np.sqrt(6.0))
 
 
-def reconstruct_kcs(*args, **kwargs) -> Reconstruction:
-    """Reconstruct a 3D sequence from 2D keypoints with the KCS method (see :func:`_reconstruct_kcs`)."""
-    with _single_blas_thread():
-        return _reconstruct_kcs(*args, **kwargs)
-
-
-def _single_blas_thread():
-    """BLAS on one thread: the matrices here are tiny (48 x 48 eigh: 0.4 ms on one OpenBLAS
-    thread, 16 ms with its default threading on a 2-core machine)."""
-    try:
-        from threadpoolctl import threadpool_limits
-        return threadpool_limits(limits=1, user_api="blas")
-    except ImportError:  # optional speed-up only
-        import contextlib
-        return contextlib.nullcontext()
-
-
-def _reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
+@single_blas_thread
+def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                     initial_pose: np.ndarray | None = None, lam: float = 0.05, noise_lam: float = 20.0,
                     iterations: int = 10, svt_iterations: int = 20, bone_step: bool = True,
                     length_slack: float = 0.2, sign_prior: float = 0.01, camera_regime: str = "auto",

@@ -1,0 +1,395 @@
+"""Learned pose bases with periodic and non-periodic constraints (thesis Sec. 4.1, Algorithm 1).
+
+Model (Eqs. 4.1-4.7, rows form): ``X_t = Q_0 + sum_l theta_{t,l} Q_l`` with a fixed learned basis
+(:class:`monocap.basis.PoseBasis`, canonical frame Y up) and a weak-perspective camera per frame,
+``W_t = X_t K_t^T + t_t``; ``K_t`` is the per-frame world->camera rotation (first two rows) times a
+scale, so it also carries the person's heading.  Algorithm 1 alternates
+
+1. **camera step** (Sec. 4.1.2, Eqs. 4.9-4.17): per frame, the weak-perspective camera of the
+   current pose, :func:`monocap.camera.estimate_weak_perspective` (closed form Eq. 4.10, scale
+   Eq. 4.11, SVD orthonormalisation, then constrained Gauss-Newton; batched over frames).  The flip
+   regulariser Eq. 4.12 is that estimator's ``gamma``: it pulls each camera towards the mean of
+   its two temporal neighbours (central differences, solved for all frames at once) instead of
+   the thesis's sequential forward differences.
+2. **coefficient step**:
+   * non-periodic (Sec. 4.1.4): per-frame ``theta_t`` minimising Eq. 4.22,
+     ``E = 1/T sum_t sum_j m_tj |(w_tj - K_t x_tj - t_t) / s_t|^2 + beta sum_i Var_t(b_i)``
+     (Eq. 4.21; ``b_i`` bone lengths, Eq. 4.20).  The reprojection residual is divided by the
+     camera scale ``s_t`` and averaged over frames so that it is in metres^2 per frame, like the
+     bone-length variances: ``beta`` then does not depend on the image resolution or the sequence
+     length.  Solved by Levenberg-Marquardt on the exact Gauss-Newton matrix, which is block
+     diagonal (one ``k x k`` block per frame) minus a rank-``b`` term from the variances' means,
+     inverted with the Woodbury identity -- linear in the number of frames, no loop over frames.
+   * periodic (Sec. 4.1.3): ``theta_l(t) = alpha_l sin(omega_l t + phi_l)`` (Eq. 4.18), 3k
+     unknowns, minimising the reprojection error Eq. 4.19 with
+     :func:`scipy.optimize.least_squares` (analytic Jacobian), parametrised as
+     ``a_l sin(omega_l t') + c_l cos(omega_l t')`` with ``t'`` centred in the sequence (better
+     conditioned); ``omega`` is initialised from a grid search on the coefficients of a first
+     per-frame fit (see :func:`periodic_init`).
+3. repeat until the reprojection error stops changing (relative change < ``tol``).
+
+The translation ``t_t`` is eliminated in the coefficient step (2D and 3D centred per frame on the
+visible joints), so occluded joints drop out of the objective exactly (Sec. 4.1.6.7).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .. import basis as _basis   # module import: monocap.basis imports monocap.methods.base
+from ..camera import camera_scale, estimate_weak_perspective, weak_perspective_project
+from ..skeleton import Skeleton
+from .base import InputError, Reconstruction, check_observations
+
+__all__ = ["reconstruct_pca", "reconstruct_pca_periodic", "periodic_init", "periodic_coefficients"]
+
+
+# ----------------------------------------------------------------------------- shared pieces
+def _single_blas_thread():
+    """BLAS on one thread: the matrices here are tiny (k x k per frame), where BLAS threading only
+    adds overhead."""
+    try:
+        from threadpoolctl import threadpool_limits
+        return threadpool_limits(limits=1, user_api="blas")
+    except ImportError:  # optional speed-up only
+        import contextlib
+        return contextlib.nullcontext()
+
+
+def _prepare(keypoints_2d, skeleton, confidence, basis):
+    if basis is None:
+        raise InputError("a pose basis is required: basis='walk' | 'run' | 'jump' or a file from "
+                         "`monocap basis fit` (CLI: --basis)")
+    basis = _basis.load_basis(basis)
+    W, m = check_observations(keypoints_2d, skeleton, confidence)
+    _basis.check_basis_skeleton(basis, skeleton)
+    mu = (W * m[..., None]).sum((0, 1)) / m.sum()
+    spread = np.sqrt(((W - mu) ** 2 * m[..., None]).sum() / m.sum())
+    if not spread > 0:
+        raise InputError("keypoints_2d: all visible keypoints coincide; nothing to reconstruct")
+    return basis, (W - mu) / spread, m, mu, spread
+
+
+def _translations(W, m, X, K):
+    """Optimal image translations ``(T, 2)`` of poses X through cameras K (visible joints)."""
+    w = m / np.maximum(m.sum(1, keepdims=True), 1e-12)
+    return np.einsum("tj,tjc->tc", w, W - weak_perspective_project(X, K))
+
+
+def _reproj_rms(W, m, X, K) -> float:
+    r = (weak_perspective_project(X, K, _translations(W, m, X, K)) - W) ** 2
+    return float(np.sqrt((r.sum(-1) * m).sum() / max(m.sum(), 1)))
+
+
+class _Linear:
+    """The reprojection residual as an affine map of the coefficients, per frame:
+    ``r_t = r0_t - A_t theta_t`` ``(T, 2J)``, with ``A_t`` ``(T, 2J, k)``, weights
+    ``sqrt(m / T) / s_t`` and the translation eliminated by per-frame centring (visible joints)."""
+
+    def __init__(self, W, m, K, basis: _basis.PoseBasis):
+        T = W.shape[0]
+        w = m / np.maximum(m.sum(1, keepdims=True), 1e-12)                    # (T, J)
+        Wc = W - np.einsum("tj,tjc->tc", w, W)[:, None]
+        meanc = basis.mean[None] - np.einsum("tj,jd->td", w, basis.mean)[:, None]          # (T, J, 3)
+        Qc = basis.components[None] - np.einsum("tj,ljd->tld", w, basis.components)[:, :, None]  # (T,k,J,3)
+        sw = (np.sqrt(m) / (camera_scale(K)[:, None] * np.sqrt(T)))[..., None]             # (T, J, 1)
+        self.r0 = ((Wc - meanc @ np.swapaxes(K, 1, 2)) * sw).reshape(T, -1)               # (T, 2J)
+        A = np.einsum("tljd,tcd->tjcl", Qc, K) * sw[..., None]                            # (T, J, 2, k)
+        self.A = A.reshape(T, -1, basis.k)
+
+    def residual(self, theta):
+        return self.r0 - np.einsum("tik,tk->ti", self.A, theta)
+
+
+class _Bones:
+    """Bone lengths of ``Q_0 + theta Q`` and their derivatives, vectorised over frames."""
+
+    def __init__(self, basis: _basis.PoseBasis, skeleton: Skeleton, relative: bool):
+        P = np.array([p for p, _ in skeleton.bones])
+        C = np.array([c for _, c in skeleton.bones])
+        self.Bm = basis.mean[C] - basis.mean[P]                                 # (b, 3)
+        self.BQ = basis.components[:, C] - basis.components[:, P]               # (k, b, 3)
+        L0 = np.linalg.norm(self.Bm, axis=-1)
+        # relative variance (Sec. 4.1.4): Var(b_i) / mean(b_i)^2, with the basis mean pose's lengths
+        # as the (fixed) normalisers, rescaled by their mean square so beta keeps its unit.
+        self.w = (np.mean(L0 ** 2) / np.maximum(L0 ** 2, 1e-12)) if relative else np.ones_like(L0)
+
+    def lengths(self, theta):
+        V = self.Bm + np.einsum("tl,lbd->tbd", theta, self.BQ)
+        L = np.linalg.norm(V, axis=-1)
+        return V, np.maximum(L, 1e-12)
+
+
+def _coefficients_np(lin: _Linear, bones: _Bones, theta, beta: float, max_iter: int = 30):
+    """Levenberg-Marquardt for the non-periodic coefficient step (Eq. 4.22), see module docstring."""
+    T, k = theta.shape
+    A = lin.A
+    AtA = np.swapaxes(A, 1, 2) @ A                                              # (T, k, k)
+    c2 = beta * bones.w / T                                                     # (b,) residual weights^2
+
+    def cost(th):
+        r = lin.residual(th)
+        if beta <= 0:
+            return float((r ** 2).sum()), r, None, None
+        V, L = bones.lengths(th)
+        dev = L - L.mean(0)
+        return float((r ** 2).sum() + (c2 * dev ** 2).sum()), r, (V, L), dev
+
+    f, r, VL, dev = cost(theta)
+    lam = 1e-6 * float(np.trace(AtA, axis1=1, axis2=2).mean() / k + 1e-300)
+    eye = np.eye(k)
+    for _ in range(max_iter):
+        grad = -np.einsum("tik,ti->tk", A, r)                                   # (T, k)
+        B = AtA.copy()
+        if beta > 0:
+            V, L = VL
+            g = np.einsum("tbd,lbd->tbl", V, bones.BQ) / L[..., None]           # (T, b, k)
+            B += np.einsum("b,tbk,tbl->tkl", c2, g, g)
+            grad += np.einsum("b,tbk,tb->tk", c2, g, dev)
+            U = np.swapaxes(g, 1, 2) * np.sqrt(c2 / T)                          # (T, k, b)
+        improved = False
+        while lam < 1e12:
+            Binv = np.linalg.inv(B + lam * eye)
+            z = -np.einsum("tkl,tl->tk", Binv, grad)
+            if beta > 0:
+                # Woodbury: (B - U U^T)^-1 v = B^-1 v + B^-1 U (I - U^T B^-1 U)^-1 U^T B^-1 v
+                Y = Binv @ U                                                    # (T, k, b)
+                S = np.eye(U.shape[-1]) - np.einsum("tkb,tkc->bc", U, Y)
+                z = z + Y @ np.linalg.solve(S, np.einsum("tkb,tk->b", U, z))
+            new = theta + z
+            fn, rn, VLn, devn = cost(new)
+            if fn <= f:
+                rel = (f - fn) / max(f, 1e-300)
+                theta, f, r, VL, dev = new, fn, rn, VLn, devn
+                lam = max(lam / 10, 1e-12)
+                improved = True
+                break
+            lam *= 10
+        if not improved or rel < 1e-10:
+            break
+    return theta, f
+
+
+def _check_basis_args(iterations, tol):
+    if isinstance(iterations, bool) or int(iterations) != iterations or iterations < 1:
+        raise InputError(f"iterations must be a positive integer, got {iterations!r}")
+    if not tol >= 0:
+        raise InputError(f"tol must be >= 0, got {tol!r}")
+
+
+# ----------------------------------------------------------------------------- non-periodic
+def reconstruct_pca(*args, **kwargs) -> Reconstruction:
+    """Non-periodic reconstruction with a learned pose basis (see :func:`_reconstruct_pca`)."""
+    with _single_blas_thread():
+        return _reconstruct_pca(*args, **kwargs)
+
+
+def _reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
+                     basis: _basis.PoseBasis | str = None, beta: float = 3.0, gamma: float = 0.0,
+                     relative_variance: bool = False, iterations: int = 20, tol: float = 1e-4,
+                     verbose: bool = False) -> Reconstruction:
+    """Reconstruct a 3D sequence from 2D keypoints: per-frame basis coefficients with the
+    bone-length variance regulariser (thesis Sec. 4.1.4, Eqs. 4.20-4.22, Algorithm 1).
+
+    Args:
+        keypoints_2d: ``(T, J, 2)`` pixels, ``T >= 2``.
+        skeleton: the keypoints' joint set; must be the basis's.
+        confidence: ``(T, J)`` in [0, 1]; 0 = missing joint (drops out of the objective).
+        basis: a :class:`~monocap.basis.PoseBasis`, a file from ``monocap basis fit`` or a
+            shipped name (``'walk'``, ``'run'``, ``'jump'``).
+        beta: weight of ``r_B = beta sum_i Var(b_i)`` (Eq. 4.21) against the mean per-frame squared
+            reprojection error in metres (residual / camera scale); 0 = unregularised.
+        gamma: camera flip regulariser (Eq. 4.12) of the camera step, 0 = off.
+        relative_variance: use ``Var(b_i) / mean(b_i)^2`` (Sec. 4.1.4; normalised by the basis
+            mean pose's bone lengths) instead of ``Var(b_i)``.
+        iterations: maximum camera/coefficient alternations.
+        tol: stop when the relative change of the reprojection error over one alternation is
+            below this.
+    Returns:
+        :class:`Reconstruction`: root-relative poses (metres, the basis's canonical frame),
+        per-frame cameras in input pixels; diagnostics ``reprojection_px`` (RMS px after every
+        step: initial camera step, then coefficient and camera steps alternating),
+        ``coefficients`` (T x k), ``objective`` per coefficient step, ``iterations``, ``runtime_s``.
+
+    Example:
+        >>> from monocap.data import demo_walk
+        >>> from monocap.basis import fit_basis
+        >>> from monocap.simulate import simulate_observations
+        >>> P, sk = demo_walk()
+        >>> obs = simulate_observations(P, sk, seed=0)
+        >>> rec = reconstruct_pca(obs.keypoints_2d, sk, basis=fit_basis([P], sk, 6))
+        >>> rec.poses_3d.shape
+        (90, 17, 3)
+    """
+    t_start = time.perf_counter()
+    basis, W, m, mu, spread = _prepare(keypoints_2d, skeleton, confidence, basis)
+    _check_basis_args(iterations, tol)
+    if not beta >= 0:
+        raise InputError(f"beta must be >= 0, got {beta!r}")
+    T = W.shape[0]
+    bones = _Bones(basis, skeleton, relative_variance)
+    theta = np.zeros((T, basis.k))
+    X = basis.poses(theta)
+    K, _ = estimate_weak_perspective(W, basis.mean, m, gamma=gamma)            # mean-pose start (Sec. 4.1.5)
+    history = [_reproj_rms(W, m, X, K) * spread]
+    objective = []
+    it = 0
+    for it in range(1, iterations + 1):
+        theta, f = _coefficients_np(_Linear(W, m, K, basis), bones, theta, beta)
+        objective.append(f)
+        X = basis.poses(theta)
+        history.append(_reproj_rms(W, m, X, K) * spread)
+        K, _ = estimate_weak_perspective(W, X, m, init=K, gamma=gamma)
+        history.append(_reproj_rms(W, m, X, K) * spread)
+        if verbose:
+            print(f"pca iteration {it}: reprojection {history[-1]:.3f} px, objective {f:.3g}")
+        if it > 1 and abs(history[-3] - history[-1]) <= tol * max(history[-1], 1e-12):
+            break
+    t = _translations(W, m, X, K)
+    diag = {"method": "pca", "reprojection_px": history, "objective": objective, "iterations": it,
+            "coefficients": theta.tolist(), "runtime_s": time.perf_counter() - t_start,
+            "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
+            "options": {"beta": beta, "gamma": gamma, "relative_variance": relative_variance,
+                        "iterations": iterations, "tol": tol, "k": basis.k}}
+    return Reconstruction(poses_3d=X, cameras=K * spread, translations=t * spread + mu, skeleton=skeleton,
+                          diagnostics=diag)
+
+
+# ----------------------------------------------------------------------------- periodic
+def periodic_coefficients(alpha, omega, phi, frames: int | np.ndarray) -> np.ndarray:
+    """``theta_l(t) = alpha_l sin(omega_l t + phi_l)`` (Eq. 4.18) ``(T, k)`` at frames ``0..T-1``
+    (or the given frame numbers); ``omega`` in radians per frame."""
+    t = np.arange(frames) if np.ndim(frames) == 0 else np.asarray(frames, dtype=np.float64)
+    return np.asarray(alpha) * np.sin(np.asarray(omega) * t[:, None] + np.asarray(phi))
+
+
+def periodic_init(theta: np.ndarray, omega_min: float | None = None, omega_max: float = np.pi / 2,
+                  grid: int = 600) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Best single sinusoid per coefficient track ``theta`` ``(T, k)`` by a grid over omega.
+
+    For every ``omega`` of a grid (from ``omega_min``, default half a cycle per sequence, to
+    ``omega_max`` rad/frame, default a 4-frame period) and every track, ``a sin(omega t') +
+    c cos(omega t')`` is fitted by linear least squares to the mean-free track; the omega with the
+    smallest residual wins (a periodogram that also works for the few cycles of a short clip).
+    Returns ``(a, c, omega)`` ``(k,)`` each, in centred time ``t' = t - (T - 1) / 2``.
+    """
+    T, k = theta.shape
+    tc = np.arange(T) - (T - 1) / 2.0
+    omega_min = np.pi / max(T - 1, 1) if omega_min is None else omega_min
+    om = np.linspace(omega_min, max(omega_max, omega_min * 1.01), grid)
+    S, C = np.sin(om[:, None] * tc), np.cos(om[:, None] * tc)                   # (G, T)
+    y = theta - theta.mean(0)
+    ss, cc, sc = (S * S).sum(1), (C * C).sum(1), (S * C).sum(1)                 # (G,)
+    sy, cy = S @ y, C @ y                                                       # (G, k)
+    det = np.maximum(ss * cc - sc ** 2, 1e-12)[:, None]
+    a = (cc[:, None] * sy - sc[:, None] * cy) / det
+    c = (ss[:, None] * cy - sc[:, None] * sy) / det
+    explained = a * sy + c * cy                                                 # (G, k)
+    best = explained.argmax(0)
+    cols = np.arange(k)
+    return a[best, cols], c[best, cols], om[best]
+
+
+def _periodic_fit(lin: _Linear, x0: np.ndarray, tc: np.ndarray, k: int, offset: bool):
+    from scipy.optimize import least_squares
+    A = lin.A                                                                   # (T, 2J, k)
+    T = A.shape[0]
+
+    def theta_of(x):
+        a, c, om = x[:k], x[k:2 * k], x[2 * k:3 * k]
+        ph = om * tc[:, None]
+        th = a * np.sin(ph) + c * np.cos(ph)
+        if offset:
+            th = th + x[3 * k:]
+        return th, ph
+
+    def fun(x):
+        return lin.residual(theta_of(x)[0]).ravel()
+
+    def jac(x):
+        a, c = x[:k], x[k:2 * k]
+        _, ph = theta_of(x)
+        sn, cs = np.sin(ph), np.cos(ph)
+        parts = [sn, cs, (a * cs - c * sn) * tc[:, None]] + ([np.ones((T, k))] if offset else [])
+        Jm = -np.concatenate([A * p[:, None, :] for p in parts], axis=2)         # (T, 2J, 3k[+k])
+        return Jm.reshape(-1, Jm.shape[-1])
+
+    res = least_squares(fun, x0, jac=jac, method="lm", x_scale="jac", max_nfev=200)
+    return res.x, float(2 * res.cost)
+
+
+def reconstruct_pca_periodic(*args, **kwargs) -> Reconstruction:
+    """Periodic reconstruction with a learned pose basis (see :func:`_reconstruct_pca_periodic`)."""
+    with _single_blas_thread():
+        return _reconstruct_pca_periodic(*args, **kwargs)
+
+
+def _reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
+                              basis: _basis.PoseBasis | str = None, gamma: float = 0.0, iterations: int = 20,
+                              tol: float = 1e-4, offset: bool = False, init_beta: float = 3.0,
+                              omega_max: float = np.pi / 2, verbose: bool = False) -> Reconstruction:
+    """Reconstruct a periodic 3D motion (walk, run) from 2D keypoints: every basis coefficient is
+    one sinusoid ``theta_l(t) = alpha_l sin(omega_l t + phi_l)`` (thesis Sec. 4.1.3, Eqs. 4.18-4.19,
+    Algorithm 1), ``3 k`` unknowns in all.
+
+    Args:
+        keypoints_2d, skeleton, confidence, basis, gamma, iterations, tol: as
+            :func:`reconstruct_pca`.
+        offset: also fit a constant per coefficient (``4 k`` unknowns; not in the thesis: lets a
+            person whose mean pose differs from the basis mean be fitted).
+        init_beta: ``beta`` of the one per-frame (non-periodic) coefficient fit whose tracks
+            initialise ``alpha, omega, phi`` (:func:`periodic_init`).
+        omega_max: largest angular frequency searched at initialisation, rad/frame.
+    Returns:
+        :class:`Reconstruction`; diagnostics as :func:`reconstruct_pca` plus ``alpha``, ``omega``
+        (rad/frame), ``phi`` (for frames numbered from 0) and ``offset`` per coefficient.
+    """
+    t_start = time.perf_counter()
+    basis, W, m, mu, spread = _prepare(keypoints_2d, skeleton, confidence, basis)
+    _check_basis_args(iterations, tol)
+    T, k = W.shape[0], basis.k
+    if T < 4:
+        raise InputError(f"keypoints_2d: {T} frames; the periodic model needs at least 4")
+    tc = np.arange(T) - (T - 1) / 2.0
+    K, _ = estimate_weak_perspective(W, basis.mean, m, gamma=gamma)            # mean-pose start (Sec. 4.1.5)
+    X = np.broadcast_to(basis.mean, (T,) + basis.mean.shape).copy()
+    history = [_reproj_rms(W, m, X, K) * spread]
+    # initial alpha, omega, phi: sinusoids fitted to the tracks of one per-frame coefficient fit
+    theta0, _ = _coefficients_np(_Linear(W, m, K, basis), _Bones(basis, skeleton, False), np.zeros((T, k)),
+                                 init_beta)
+    a, c, om = periodic_init(theta0, omega_max=omega_max)
+    x = np.concatenate([a, c, om] + ([theta0.mean(0)] if offset else []))
+    objective = []
+    it = 0
+    for it in range(1, iterations + 1):
+        x, f = _periodic_fit(_Linear(W, m, K, basis), x, tc, k, offset)
+        objective.append(f)
+        ph = x[2 * k:3 * k] * tc[:, None]
+        theta = x[:k] * np.sin(ph) + x[k:2 * k] * np.cos(ph) + (x[3 * k:] if offset else 0.0)
+        X = basis.poses(theta)
+        history.append(_reproj_rms(W, m, X, K) * spread)
+        K, _ = estimate_weak_perspective(W, X, m, init=K, gamma=gamma)
+        history.append(_reproj_rms(W, m, X, K) * spread)
+        if verbose:
+            print(f"pca-periodic iteration {it}: reprojection {history[-1]:.3f} px")
+        if it > 1 and abs(history[-3] - history[-1]) <= tol * max(history[-1], 1e-12):
+            break
+    a, c, om = x[:k], x[k:2 * k], x[2 * k:3 * k]
+    alpha = np.hypot(a, c)
+    # a sin(w t') + c cos(w t') = alpha sin(w t' + p), p = atan2(c, a); t' = t - t0
+    phi = np.arctan2(c, a) - om * (T - 1) / 2.0
+    # canonical form: omega > 0, phi in (-pi, pi]
+    neg = om < 0
+    om, phi = np.where(neg, -om, om), np.where(neg, np.pi - phi, phi)
+    phi = np.angle(np.exp(1j * phi))
+    t = _translations(W, m, X, K)
+    diag = {"method": "pca-periodic", "reprojection_px": history, "objective": objective, "iterations": it,
+            "alpha": alpha.tolist(), "omega": om.tolist(), "phi": phi.tolist(),
+            "offset": (x[3 * k:] if offset else np.zeros(k)).tolist(), "coefficients": theta.tolist(),
+            "runtime_s": time.perf_counter() - t_start,
+            "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
+            "options": {"gamma": gamma, "iterations": iterations, "tol": tol, "offset": offset,
+                        "init_beta": init_beta, "omega_max": omega_max, "k": k}}
+    return Reconstruction(poses_3d=X, cameras=K * spread, translations=t * spread + mu, skeleton=skeleton,
+                          diagnostics=diag)

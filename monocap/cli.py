@@ -3,6 +3,8 @@
     monocap demo
     monocap reconstruct INPUT.npz --method kcs [--skeleton NAME | --skeleton-file F.json] -o OUT.npz
     monocap evaluate PRED.npz GT.npz [--json]
+    monocap reconstruct INPUT.npz --method pca|pca-periodic --basis walk|run|jump|BASIS.npz [--beta B] -o OUT.npz
+    monocap basis fit FILES... [--skeleton h36m17] [-k 6] -o BASIS.npz
     monocap bench kcs [--paths N] [--quick] [--scaling]
     monocap skeletons
 """
@@ -42,6 +44,18 @@ def _method_kwargs(args) -> dict:
                 kw[name] = v
         if args.no_bone_step:
             kw["bone_step"] = False
+    elif args.method in ("pca", "pca-periodic"):
+        names = ("iterations", "gamma") + (("beta",) if args.method == "pca" else ())
+        for name in names:
+            v = getattr(args, name, None)
+            if v is not None:
+                kw[name] = v
+        if getattr(args, "basis", None):
+            kw["basis"] = args.basis
+        if args.method == "pca" and getattr(args, "relative_variance", False):
+            kw["relative_variance"] = True
+        if args.method == "pca-periodic" and getattr(args, "offset", False):
+            kw["offset"] = True
     return kw
 
 
@@ -156,9 +170,59 @@ def cmd_skeletons(args) -> int:
     return 0
 
 
+def _load_training_poses(path: Path, skeleton, fps: float) -> np.ndarray:
+    """3D poses ``(T, J, 3)`` on ``skeleton`` from a BVH file or a monocap npz with poses_3d."""
+    from .io.npz import load_monocap_npz
+    from .methods.base import InputError
+    from .skeleton import convert
+    suffix = path.suffix.lower()
+    if suffix == ".bvh":
+        from .io.bvh import read_bvh
+        mo = read_bvh(path)
+        if fps and mo.fps != fps:
+            mo = mo.resample(fps)
+        return mo.convert(skeleton.name).poses_3d
+    if suffix == ".npz":
+        d = load_monocap_npz(path)
+        if d["poses_3d"] is None:
+            raise InputError(f"{path}: no 'poses_3d' to learn a basis from")
+        src = d["skeleton"]
+        if src.joints == skeleton.joints:
+            return d["poses_3d"]
+        try:
+            return convert(d["poses_3d"], src.name, skeleton.name)[0]
+        except KeyError as e:
+            raise InputError(f"{path}: skeleton {src.name!r} cannot be converted to {skeleton.name!r}: "
+                             f"{e.args[0]}") from None
+    raise InputError(f"{path}: unsupported training file (use .bvh or a monocap .npz with poses_3d; "
+                     f"ASF/AMC: convert to a monocap npz first)")
+
+
+def cmd_basis(args) -> int:
+    from .basis import fit_basis, save_basis
+    from .skeleton import get_skeleton
+    skel = get_skeleton(args.skeleton)
+    out = Path(args.output)
+    if not out.parent.exists():
+        return _fail(f"output folder {str(out.parent)!r} does not exist")
+    files = [Path(f) for f in args.files]
+    if any(out.resolve() == f.resolve() for f in files):
+        return _fail(f"output {str(out)!r} is one of the inputs; choose another name")
+    seqs = [_load_training_poses(f, skel, args.fps) for f in files]
+    b = fit_basis(seqs, skel, args.k, align=not args.no_align, sources=[f.name for f in files])
+    save_basis(b, out)
+    n = sum(len(s) for s in seqs)
+    print(f"basis: {len(files)} file(s), {n} poses, {skel.name}, k={b.k} "
+          f"({100 * b.explained_variance.sum() / b.total_variance:.1f} % of the variance) -> {out}")
+    return 0
+
+
 def cmd_bench(args, rest) -> int:
     if args.which == "kcs":
         from .bench.kcs import run
+        return run(rest)
+    if args.which == "pca":
+        from .bench.pca import run
         return run(rest)
     return _fail(f"unknown benchmark {args.which!r}")
 
@@ -182,6 +246,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--camera-regime", choices=["auto", "constant", "varying"],
                    help="KCS: is the person's image scale constant (e.g. far away) or varying (default auto)")
     p.add_argument("--no-bone-step", action="store_true", help="KCS: literal Algorithm 2 (no bone-length step)")
+    p.add_argument("--basis", help="pca, pca-periodic: pose basis, a shipped one (walk, run, jump) or a file from "
+                   "`monocap basis fit`")
+    p.add_argument("--beta", type=float, help="pca: bone-length variance weight, Eq. 4.21 (default 3); "
+                   "--gamma and --iterations also apply to pca and pca-periodic")
+    p.add_argument("--relative-variance", action="store_true", help="pca: relative bone-length variance")
+    p.add_argument("--offset", action="store_true", help="pca-periodic: also fit a constant per coefficient")
 
     p = sub.add_parser("evaluate", help="metrics of a predicted npz against a ground-truth npz")
     p.add_argument("prediction")
@@ -199,8 +269,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true")
     p.add_argument("--map", nargs=2, metavar=("FROM", "TO"), help="print the joint-by-joint mapping")
 
+    p = sub.add_parser("basis", help="learned pose bases for --method pca / pca-periodic (thesis Sec. 4.1)")
+    bsub = p.add_subparsers(dest="basis_command", required=True)
+    q = bsub.add_parser("fit", help="PCA pose basis of 3D training sequences")
+    q.add_argument("files", nargs="+", help="BVH files (CMU joint set) or monocap .npz files with poses_3d")
+    q.add_argument("--skeleton", default="h36m17", help="joint set of the basis (default h36m17); inputs are "
+                   "converted to it")
+    q.add_argument("-k", type=int, default=6, help="number of base poses (default 6, thesis Fig. 4.8)")
+    q.add_argument("--fps", type=float, default=30.0, help="resample BVH files to this rate (default 30)")
+    q.add_argument("--no-align", action="store_true", help="do not turn poses to a canonical heading")
+    q.add_argument("-o", "--output", required=True, help="output basis .npz (written atomically)")
+
     p = sub.add_parser("bench", help="reproduce thesis tables (needs ../shared/data)")
-    p.add_argument("which", choices=["kcs"])
+    p.add_argument("which", choices=["kcs", "pca"])
     return ap
 
 
@@ -213,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_bench(args, rest)
     args = ap.parse_args(argv)
     handlers = {"reconstruct": cmd_reconstruct, "evaluate": cmd_evaluate, "demo": cmd_demo,
-                "skeletons": cmd_skeletons}
+                "skeletons": cmd_skeletons, "basis": cmd_basis}
     try:
         return handlers[args.command](args)
     except BrokenPipeError:            # e.g. `monocap skeletons -v | head`

@@ -95,11 +95,26 @@ class _Linear:
         Qc = basis.components[None] - np.einsum("tj,ljd->tld", w, basis.components)[:, :, None]  # (T,k,J,3)
         sw = (np.sqrt(m) / (camera_scale(K)[:, None] * np.sqrt(T)))[..., None]             # (T, J, 1)
         self.r0 = ((Wc - meanc @ np.swapaxes(K, 1, 2)) * sw).reshape(T, -1)               # (T, 2J)
-        A = np.einsum("tljd,tcd->tjcl", Qc, K) * sw[..., None]                            # (T, J, 2, k)
-        self.A = A.reshape(T, -1, basis.k)
+        KT = np.swapaxes(K, 1, 2)[:, None]                                                 # (T, 1, 3, 2)
+        A = np.moveaxis(Qc @ KT, 1, -1) * sw[..., None]                                    # (T, J, 2, k)
+        self.A = np.ascontiguousarray(A.reshape(T, -1, basis.k))
 
     def residual(self, theta):
-        return self.r0 - np.einsum("tik,tk->ti", self.A, theta)
+        return self.r0 - (self.A @ theta[..., None])[..., 0]
+
+    def compressed(self):
+        """``(Lt (T, k, k), rhs (T, k), const)`` with ``|r(theta)|^2 = sum_t |Lt_t theta_t - rhs_t|^2 + const``
+        (``Lt = chol(A^T A)^T``): the same objective with ``k`` instead of ``2J`` residuals per frame."""
+        A = self.A
+        H = np.swapaxes(A, 1, 2) @ A
+        k = H.shape[-1]
+        # a frame with fewer than 2 visible joints has a (near) singular block: a tiny ridge
+        H = H + (1e-10 * np.trace(H, axis1=1, axis2=2).mean() + 1e-300) * np.eye(k)
+        b = np.einsum("tik,ti->tk", A, self.r0)
+        L = np.linalg.cholesky(H)
+        rhs = np.linalg.solve(L, b[..., None])[..., 0]
+        const = float((self.r0 ** 2).sum() - (rhs ** 2).sum())
+        return np.swapaxes(L, 1, 2), rhs, const
 
 
 class _Bones:
@@ -116,7 +131,7 @@ class _Bones:
         self.w = (np.mean(L0 ** 2) / np.maximum(L0 ** 2, 1e-12)) if relative else np.ones_like(L0)
 
     def lengths(self, theta):
-        V = self.Bm + np.einsum("tl,lbd->tbd", theta, self.BQ)
+        V = self.Bm + (theta @ self.BQ.reshape(self.BQ.shape[0], -1)).reshape((-1,) + self.Bm.shape)
         L = np.linalg.norm(V, axis=-1)
         return V, np.maximum(L, 1e-12)
 
@@ -125,7 +140,9 @@ def _coefficients_np(lin: _Linear, bones: _Bones, theta, beta: float, max_iter: 
     """Levenberg-Marquardt for the non-periodic coefficient step (Eq. 4.22), see module docstring."""
     T, k = theta.shape
     A = lin.A
-    AtA = np.swapaxes(A, 1, 2) @ A                                              # (T, k, k)
+    At = np.swapaxes(A, 1, 2)
+    AtA = At @ A                                                                # (T, k, k)
+    BQb = np.swapaxes(bones.BQ, 0, 1)                                           # (b, k, 3)
     c2 = beta * bones.w / T                                                     # (b,) residual weights^2
 
     def cost(th):
@@ -140,23 +157,25 @@ def _coefficients_np(lin: _Linear, bones: _Bones, theta, beta: float, max_iter: 
     lam = 1e-6 * float(np.trace(AtA, axis1=1, axis2=2).mean() / k + 1e-300)
     eye = np.eye(k)
     for _ in range(max_iter):
-        grad = -np.einsum("tik,ti->tk", A, r)                                   # (T, k)
+        grad = -(At @ r[..., None])[..., 0]                                     # (T, k)
         B = AtA.copy()
         if beta > 0:
             V, L = VL
-            g = np.einsum("tbd,lbd->tbl", V, bones.BQ) / L[..., None]           # (T, b, k)
-            B += np.einsum("b,tbk,tbl->tkl", c2, g, g)
-            grad += np.einsum("b,tbk,tb->tk", c2, g, dev)
-            U = np.swapaxes(g, 1, 2) * np.sqrt(c2 / T)                          # (T, k, b)
+            g = (V[:, :, None, :] * BQb[None]).sum(-1) / L[..., None]           # (T, b, k) d b_i / d theta
+            gT = np.swapaxes(g, 1, 2)                                           # (T, k, b)
+            B += (gT * c2) @ g
+            grad += (gT @ (c2 * dev)[..., None])[..., 0]
+            U = gT * np.sqrt(c2 / T)                                            # (T, k, b)
+            Uf = U.reshape(-1, U.shape[-1])
         improved = False
         while lam < 1e12:
             Binv = np.linalg.inv(B + lam * eye)
-            z = -np.einsum("tkl,tl->tk", Binv, grad)
+            z = -(Binv @ grad[..., None])[..., 0]
             if beta > 0:
                 # Woodbury: (B - U U^T)^-1 v = B^-1 v + B^-1 U (I - U^T B^-1 U)^-1 U^T B^-1 v
                 Y = Binv @ U                                                    # (T, k, b)
-                S = np.eye(U.shape[-1]) - np.einsum("tkb,tkc->bc", U, Y)
-                z = z + Y @ np.linalg.solve(S, np.einsum("tkb,tk->b", U, z))
+                S = np.eye(U.shape[-1]) - Uf.T @ Y.reshape(-1, U.shape[-1])
+                z = z + Y @ np.linalg.solve(S, Uf.T @ z.ravel())
             new = theta + z
             fn, rn, VLn, devn = cost(new)
             if fn <= f:
@@ -169,6 +188,28 @@ def _coefficients_np(lin: _Linear, bones: _Bones, theta, beta: float, max_iter: 
         if not improved or rel < 1e-10:
             break
     return theta, f
+
+
+def _alternate_np(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose=False):
+    """Algorithm 1 with the non-periodic coefficient step; returns ``(theta, K, history, objective)``."""
+    T = W.shape[0]
+    theta = np.zeros((T, basis.k))
+    X = basis.poses(theta)
+    K, _ = estimate_weak_perspective(W, basis.mean, m, gamma=gamma)            # mean-pose start (Sec. 4.1.5)
+    history = [_reproj_rms(W, m, X, K) * spread]
+    objective = []
+    for it in range(1, iterations + 1):
+        theta, f = _coefficients_np(_Linear(W, m, K, basis), bones, theta, beta)
+        objective.append(f)
+        X = basis.poses(theta)
+        history.append(_reproj_rms(W, m, X, K) * spread)
+        K, _ = estimate_weak_perspective(W, X, m, init=K, gamma=gamma, iterations=4)
+        history.append(_reproj_rms(W, m, X, K) * spread)
+        if verbose:
+            print(f"pca iteration {it}: reprojection {history[-1]:.3f} px, objective {f:.3g}")
+        if it > 1 and abs(history[-3] - history[-1]) <= tol * history[-1] + 1e-6:
+            break
+    return theta, K, history, objective
 
 
 def _check_basis_args(iterations, tol):
@@ -187,7 +228,7 @@ def reconstruct_pca(*args, **kwargs) -> Reconstruction:
 
 def _reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                      basis: _basis.PoseBasis | str = None, beta: float = 3.0, gamma: float = 0.0,
-                     relative_variance: bool = False, iterations: int = 20, tol: float = 1e-4,
+                     relative_variance: bool = False, iterations: int = 20, tol: float = 1e-3,
                      verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints: per-frame basis coefficients with the
     bone-length variance regulariser (thesis Sec. 4.1.4, Eqs. 4.20-4.22, Algorithm 1).
@@ -227,25 +268,10 @@ def _reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: n
     _check_basis_args(iterations, tol)
     if not beta >= 0:
         raise InputError(f"beta must be >= 0, got {beta!r}")
-    T = W.shape[0]
     bones = _Bones(basis, skeleton, relative_variance)
-    theta = np.zeros((T, basis.k))
+    theta, K, history, objective = _alternate_np(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose)
     X = basis.poses(theta)
-    K, _ = estimate_weak_perspective(W, basis.mean, m, gamma=gamma)            # mean-pose start (Sec. 4.1.5)
-    history = [_reproj_rms(W, m, X, K) * spread]
-    objective = []
-    it = 0
-    for it in range(1, iterations + 1):
-        theta, f = _coefficients_np(_Linear(W, m, K, basis), bones, theta, beta)
-        objective.append(f)
-        X = basis.poses(theta)
-        history.append(_reproj_rms(W, m, X, K) * spread)
-        K, _ = estimate_weak_perspective(W, X, m, init=K, gamma=gamma)
-        history.append(_reproj_rms(W, m, X, K) * spread)
-        if verbose:
-            print(f"pca iteration {it}: reprojection {history[-1]:.3f} px, objective {f:.3g}")
-        if it > 1 and abs(history[-3] - history[-1]) <= tol * max(history[-1], 1e-12):
-            break
+    it = len(objective)
     t = _translations(W, m, X, K)
     diag = {"method": "pca", "reprojection_px": history, "objective": objective, "iterations": it,
             "coefficients": theta.tolist(), "runtime_s": time.perf_counter() - t_start,
@@ -292,9 +318,11 @@ def periodic_init(theta: np.ndarray, omega_min: float | None = None, omega_max: 
 
 
 def _periodic_fit(lin: _Linear, x0: np.ndarray, tc: np.ndarray, k: int, offset: bool):
+    """Eq. 4.19 over ``x = (a, c, omega[, offset])`` by Levenberg-Marquardt (MINPACK) on the
+    compressed residual of :meth:`_Linear.compressed` (exactly the reprojection error)."""
     from scipy.optimize import least_squares
-    A = lin.A                                                                   # (T, 2J, k)
-    T = A.shape[0]
+    Lt, rhs, const = lin.compressed()                                           # (T, k, k), (T, k)
+    T = Lt.shape[0]
 
     def theta_of(x):
         a, c, om = x[:k], x[k:2 * k], x[2 * k:3 * k]
@@ -305,18 +333,17 @@ def _periodic_fit(lin: _Linear, x0: np.ndarray, tc: np.ndarray, k: int, offset: 
         return th, ph
 
     def fun(x):
-        return lin.residual(theta_of(x)[0]).ravel()
+        return (np.einsum("tkl,tl->tk", Lt, theta_of(x)[0]) - rhs).ravel()
 
     def jac(x):
         a, c = x[:k], x[k:2 * k]
         _, ph = theta_of(x)
         sn, cs = np.sin(ph), np.cos(ph)
-        parts = [sn, cs, (a * cs - c * sn) * tc[:, None]] + ([np.ones((T, k))] if offset else [])
-        Jm = -np.concatenate([A * p[:, None, :] for p in parts], axis=2)         # (T, 2J, 3k[+k])
-        return Jm.reshape(-1, Jm.shape[-1])
+        D = np.stack([sn, cs, (a * cs - c * sn) * tc[:, None]] + ([np.ones((T, k))] if offset else []), 1)  # (T, P, k)
+        return (Lt[:, :, None, :] * D[:, None, :, :]).reshape(T * k, -1)
 
     res = least_squares(fun, x0, jac=jac, method="lm", x_scale="jac", max_nfev=200)
-    return res.x, float(2 * res.cost)
+    return res.x, float(2 * res.cost + const)
 
 
 def reconstruct_pca_periodic(*args, **kwargs) -> Reconstruction:
@@ -327,8 +354,8 @@ def reconstruct_pca_periodic(*args, **kwargs) -> Reconstruction:
 
 def _reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                               basis: _basis.PoseBasis | str = None, gamma: float = 0.0, iterations: int = 20,
-                              tol: float = 1e-4, offset: bool = False, init_beta: float = 3.0,
-                              omega_max: float = np.pi / 2, verbose: bool = False) -> Reconstruction:
+                              tol: float = 1e-3, offset: bool = False, init_beta: float = 3.0,
+                              init_iterations: int = 3, omega_max: float = np.pi / 2, verbose: bool = False) -> Reconstruction:
     """Reconstruct a periodic 3D motion (walk, run) from 2D keypoints: every basis coefficient is
     one sinusoid ``theta_l(t) = alpha_l sin(omega_l t + phi_l)`` (thesis Sec. 4.1.3, Eqs. 4.18-4.19,
     Algorithm 1), ``3 k`` unknowns in all.
@@ -338,8 +365,9 @@ def _reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, conf
             :func:`reconstruct_pca`.
         offset: also fit a constant per coefficient (``4 k`` unknowns; not in the thesis: lets a
             person whose mean pose differs from the basis mean be fitted).
-        init_beta: ``beta`` of the one per-frame (non-periodic) coefficient fit whose tracks
-            initialise ``alpha, omega, phi`` (:func:`periodic_init`).
+        init_beta, init_iterations: ``beta`` and alternations of the short non-periodic run
+            (:func:`reconstruct_pca`) whose cameras and coefficient tracks initialise the cameras
+            and ``alpha, omega, phi`` (:func:`periodic_init`).
         omega_max: largest angular frequency searched at initialisation, rad/frame.
     Returns:
         :class:`Reconstruction`; diagnostics as :func:`reconstruct_pca` plus ``alpha``, ``omega``
@@ -352,12 +380,11 @@ def _reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, conf
     if T < 4:
         raise InputError(f"keypoints_2d: {T} frames; the periodic model needs at least 4")
     tc = np.arange(T) - (T - 1) / 2.0
-    K, _ = estimate_weak_perspective(W, basis.mean, m, gamma=gamma)            # mean-pose start (Sec. 4.1.5)
-    X = np.broadcast_to(basis.mean, (T,) + basis.mean.shape).copy()
-    history = [_reproj_rms(W, m, X, K) * spread]
-    # initial alpha, omega, phi: sinusoids fitted to the tracks of one per-frame coefficient fit
-    theta0, _ = _coefficients_np(_Linear(W, m, K, basis), _Bones(basis, skeleton, False), np.zeros((T, k)),
-                                 init_beta)
+    # initial cameras and alpha, omega, phi: a short non-periodic run (mean-pose start, Sec. 4.1.5),
+    # then one sinusoid fitted to each coefficient track (periodic_init)
+    theta0, K, history, _ = _alternate_np(W, m, basis, _Bones(basis, skeleton, False), init_beta, gamma,
+                                          init_iterations, tol, spread)
+    n_init = len(history)
     a, c, om = periodic_init(theta0, omega_max=omega_max)
     x = np.concatenate([a, c, om] + ([theta0.mean(0)] if offset else []))
     objective = []
@@ -369,11 +396,11 @@ def _reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, conf
         theta = x[:k] * np.sin(ph) + x[k:2 * k] * np.cos(ph) + (x[3 * k:] if offset else 0.0)
         X = basis.poses(theta)
         history.append(_reproj_rms(W, m, X, K) * spread)
-        K, _ = estimate_weak_perspective(W, X, m, init=K, gamma=gamma)
+        K, _ = estimate_weak_perspective(W, X, m, init=K, gamma=gamma, iterations=4)
         history.append(_reproj_rms(W, m, X, K) * spread)
         if verbose:
             print(f"pca-periodic iteration {it}: reprojection {history[-1]:.3f} px")
-        if it > 1 and abs(history[-3] - history[-1]) <= tol * max(history[-1], 1e-12):
+        if it > 1 and abs(history[-3] - history[-1]) <= tol * history[-1] + 1e-6:
             break
     a, c, om = x[:k], x[k:2 * k], x[2 * k:3 * k]
     alpha = np.hypot(a, c)
@@ -384,12 +411,14 @@ def _reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, conf
     om, phi = np.where(neg, -om, om), np.where(neg, np.pi - phi, phi)
     phi = np.angle(np.exp(1j * phi))
     t = _translations(W, m, X, K)
-    diag = {"method": "pca-periodic", "reprojection_px": history, "objective": objective, "iterations": it,
+    diag = {"method": "pca-periodic", "reprojection_px": history, "init_steps": n_init, "objective": objective,
+            "iterations": it,
             "alpha": alpha.tolist(), "omega": om.tolist(), "phi": phi.tolist(),
             "offset": (x[3 * k:] if offset else np.zeros(k)).tolist(), "coefficients": theta.tolist(),
             "runtime_s": time.perf_counter() - t_start,
             "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
             "options": {"gamma": gamma, "iterations": iterations, "tol": tol, "offset": offset,
-                        "init_beta": init_beta, "omega_max": omega_max, "k": k}}
+                        "init_beta": init_beta, "init_iterations": init_iterations,
+                        "omega_max": omega_max, "k": k}}
     return Reconstruction(poses_3d=X, cameras=K * spread, translations=t * spread + mu, skeleton=skeleton,
                           diagnostics=diag)

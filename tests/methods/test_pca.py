@@ -1,0 +1,191 @@
+"""Tests for monocap.methods.pca (thesis Sec. 4.1, Algorithm 1): periodic and non-periodic
+reconstruction with a learned pose basis.
+
+Bounds were measured first (PA-MPJPE means over frames in mm; embedded CMU walk 35_01 seen by
+monocap.simulate.simulate_observations(seed=s), s = 0..4, weak perspective, no noise; shipped
+``walk`` basis, which holds no subject-35 trial) and set with ~25 % headroom over the worst seed;
+the measured values are in the comments.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from monocap.basis import fit_basis, load_basis
+from monocap.data import demo_walk
+from monocap.io.paths import shared_data_dir
+from monocap.methods.base import InputError
+from monocap.methods.baselines import reconstruct_mean_depth
+from monocap.methods.pca import periodic_coefficients, periodic_init, reconstruct_pca, reconstruct_pca_periodic
+from monocap.metrics import bone_length_std, pa_mpjpe
+from monocap.simulate import simulate_observations
+
+SEEDS = range(5)
+
+
+@lru_cache(maxsize=None)
+def _obs(seed: int, occlusion: float = 0.0):
+    P, sk = demo_walk()
+    return simulate_observations(P, sk, seed=seed, occlusion=occlusion)
+
+
+@lru_cache(maxsize=None)
+def _run(method: str, seed: int, occlusion: float = 0.0, beta: float | None = None):
+    P, sk = demo_walk()
+    obs = _obs(seed, occlusion)
+    kw = {} if beta is None else {"beta": beta}
+    fn = reconstruct_pca if method == "pca" else reconstruct_pca_periodic
+    return fn(obs.keypoints_2d, sk, obs.confidence, basis="walk", **kw)
+
+
+def _err(rec) -> float:
+    P, _ = demo_walk()
+    return float(pa_mpjpe(rec.poses_3d, P).mean())
+
+
+def _synthetic_periodic(T=120, seed=0):
+    b = load_basis("walk")
+    rng = np.random.default_rng(seed)
+    alpha = np.sqrt(b.explained_variance) * rng.uniform(0.85, 1.45, b.k)
+    omega = rng.uniform(0.12, 0.45, b.k)
+    phi = rng.uniform(-np.pi, np.pi, b.k)
+    return b, alpha, omega, phi, b.poses(periodic_coefficients(alpha, omega, phi, T))
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_periodic_recovers_known_alpha_omega_phi(seed):
+    # noise-free 2D of poses made with the basis itself, through a known random camera path
+    b, alpha, omega, phi, X = _synthetic_periodic()
+    obs = simulate_observations(X, b.skeleton, seed=seed)
+    rec = reconstruct_pca_periodic(obs.keypoints_2d, b.skeleton, basis=b)
+    d = rec.diagnostics
+    # measured: |d alpha| <= 4e-5, |d omega| <= 2e-6, |d phi| <= 7e-5, PA-MPJPE <= 0.004 mm
+    assert np.abs(np.array(d["alpha"]) - alpha).max() < 1e-3
+    assert np.abs(np.array(d["omega"]) - omega).max() < 1e-4
+    assert np.abs(np.angle(np.exp(1j * (np.array(d["phi"]) - phi)))).max() < 2e-3
+    assert float(pa_mpjpe(rec.poses_3d, X).mean()) < 0.1
+    assert d["reprojection_px"][-1] < 0.01
+
+
+def test_periodic_init_finds_frequencies():
+    t = np.arange(200)
+    theta = np.stack([0.3 * np.sin(0.2 * t + 1.0), 0.05 * np.sin(0.41 * t - 2.0) + 0.02], 1)
+    a, c, om = periodic_init(theta)
+    np.testing.assert_allclose(om, [0.2, 0.41], atol=0.003)
+    np.testing.assert_allclose(np.hypot(a, c), [0.3, 0.05], rtol=0.05)
+
+
+def test_non_periodic_recovers_poses_in_the_basis():
+    b = load_basis("walk")
+    rng = np.random.default_rng(1)
+    theta = rng.normal(size=(60, b.k)) * np.sqrt(b.explained_variance)
+    X = b.poses(theta)
+    for seed in (0, 1):
+        obs = simulate_observations(X, b.skeleton, seed=seed)
+        rec = reconstruct_pca(obs.keypoints_2d, b.skeleton, basis=b, beta=0.0, iterations=40)
+        # measured: < 0.01 mm
+        assert float(pa_mpjpe(rec.poses_3d, X).mean()) < 0.5
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_cmu_walk_pca(seed):
+    # measured (beta=3): 27.5, 21.7, 25.6, 28.9, 25.1
+    assert _err(_run("pca", seed)) < 36.0
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_cmu_walk_pca_periodic(seed):
+    # measured: 32.2, 29.8, 31.9, 34.3, 31.6
+    assert _err(_run("pca-periodic", seed)) < 43.0
+
+
+def test_cmu_walk_beats_baseline_on_average():
+    # measured means: pca 25.8, periodic 32.0, mean-pose depth 44.6
+    P, sk = demo_walk()
+    base = np.mean([float(pa_mpjpe(reconstruct_mean_depth(_obs(s).keypoints_2d, sk).poses_3d, P).mean())
+                    for s in SEEDS])
+    pca = np.mean([_err(_run("pca", s)) for s in SEEDS])
+    per = np.mean([_err(_run("pca-periodic", s)) for s in SEEDS])
+    assert pca < 32.0 and per < 40.0
+    assert pca < 0.8 * base and per < 0.9 * base
+
+
+def test_bone_length_regulariser_lowers_bone_length_variance():
+    _, sk = demo_walk()
+    ratios = []
+    for s in SEEDS:
+        off = bone_length_std(_run("pca", s, beta=0.0).poses_3d, sk).mean()
+        on = bone_length_std(_run("pca", s).poses_3d, sk).mean()
+        ratios.append(on / off)
+    # measured ratios (beta 3 vs 0): 0.35, 0.74, 0.41, 0.63, 0.45
+    assert max(ratios) < 0.9 and np.mean(ratios) < 0.7
+
+
+@pytest.mark.parametrize("method", ["pca", "pca-periodic"])
+def test_random_occlusion(method):
+    # 10 % of (frame, joint) entries missing (NaN, confidence 0); measured: pca 26.2-34.8,
+    # periodic 30.1-34.0
+    errs = [_err(_run(method, s, occlusion=0.1)) for s in SEEDS]
+    assert max(errs) < 44.0
+
+
+def test_diagnostics_and_output_shapes():
+    rec = _run("pca", 0)
+    d = rec.diagnostics
+    T = len(demo_walk()[0])
+    assert rec.poses_3d.shape == (T, 17, 3) and rec.cameras.shape == (T, 2, 3) and rec.translations.shape == (T, 2)
+    assert len(d["reprojection_px"]) == 1 + 2 * d["iterations"]
+    assert d["reprojection_px"][-1] < 0.5 * d["reprojection_px"][0]
+    np.testing.assert_allclose(rec.poses_3d[:, 0], 0.0, atol=1e-12)   # root-relative
+    # the returned cameras reproject the poses onto the input pixels
+    obs = _obs(0)
+    rms = np.sqrt(((rec.reprojection() - obs.keypoints_2d) ** 2).sum(-1).mean())
+    assert rms == pytest.approx(d["reprojection_px"][-1], rel=1e-6)
+    dp = _run("pca-periodic", 0).diagnostics
+    assert len(dp["alpha"]) == len(dp["omega"]) == len(dp["phi"]) == 6
+    assert len(dp["reprojection_px"]) == dp["init_steps"] + 2 * dp["iterations"]
+
+
+def test_relative_variance_and_gamma_run():
+    P, sk = demo_walk()
+    obs = _obs(2)
+    r = reconstruct_pca(obs.keypoints_2d, sk, obs.confidence, basis="walk", relative_variance=True, gamma=0.1)
+    assert np.isfinite(r.poses_3d).all() and _err(r) < 40.0
+
+
+def test_input_errors():
+    P, sk = demo_walk()
+    W = _obs(0).keypoints_2d
+    with pytest.raises(InputError, match="basis"):
+        reconstruct_pca(W, sk)
+    with pytest.raises(InputError, match="beta"):
+        reconstruct_pca(W, sk, basis="walk", beta=-1.0)
+    with pytest.raises(InputError, match="iterations"):
+        reconstruct_pca_periodic(W, sk, basis="walk", iterations=0)
+    with pytest.raises(InputError, match="at least 4"):
+        reconstruct_pca_periodic(W[:3], sk, basis="walk")
+    with pytest.raises(InputError, match="joints per frame"):
+        reconstruct_pca(W[:, :10], sk, basis="walk")
+
+
+def _cmu_walks():
+    root = shared_data_dir()
+    if root is None or not (root / "cmu" / "bvh" / "35_02.bvh").exists():
+        pytest.skip("shared CMU data not available (set MONOCAP_DATA)")
+    from monocap.io.bvh import read_bvh
+    return [read_bvh(root / "cmu" / "bvh" / f"35_{i:02d}.bvh").resample(30).convert("h36m17").poses_3d
+            for i in range(2, 17)]
+
+
+def test_cmu_walk_leave_one_trial_out_basis():
+    # basis of the other subject-35 walks 35_02..35_16 (PROTOCOLS: leave-one-trial-out), test 35_01;
+    # measured: pca 7.3-11.1, periodic 10.0-10.9 (thesis Table 4.2, walk35: 11.22)
+    P, sk = demo_walk()
+    b = fit_basis(_cmu_walks(), sk, 6)
+    for s in SEEDS:
+        obs = _obs(s)
+        for fn in (reconstruct_pca, reconstruct_pca_periodic):
+            r = fn(obs.keypoints_2d, sk, obs.confidence, basis=b)
+            assert float(pa_mpjpe(r.poses_3d, P).mean()) < 14.0, (fn.__name__, s)

@@ -1,0 +1,79 @@
+"""The CLI for the Sec. 4.1 methods: `reconstruct --method pca|pca-periodic --basis`, `basis fit`."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from monocap.basis import load_basis
+from monocap.cli import main
+from monocap.data import demo_walk
+from monocap.io.npz import load_monocap_npz, save_monocap_npz
+from monocap.metrics import pa_mpjpe
+from monocap.simulate import simulate_observations
+
+
+@pytest.fixture()
+def walk_input(tmp_path):
+    P, sk = demo_walk()
+    obs = simulate_observations(P, sk, seed=2)
+    inp = tmp_path / "in.npz"
+    save_monocap_npz(inp, keypoints_2d=obs.keypoints_2d, confidence=obs.confidence, skeleton=sk, fps=30.0)
+    return tmp_path, inp
+
+
+@pytest.mark.parametrize("method", ["pca", "pca-periodic"])
+def test_reconstruct_with_shipped_basis(walk_input, method, capsys):
+    d, inp = walk_input
+    out = d / f"{method}.npz"
+    extra = ["--beta", "2"] if method == "pca" else []
+    assert main(["reconstruct", str(inp), "--method", method, "--basis", "walk", "--gamma", "0.05", *extra,
+                 "-o", str(out)]) == 0
+    assert method in capsys.readouterr().out
+    res = load_monocap_npz(out)
+    P, _ = demo_walk()
+    assert res["poses_3d"].shape == P.shape and res["cameras"].shape == (len(P), 2, 3)
+    assert float(pa_mpjpe(res["poses_3d"], P).mean()) < 45.0
+    diag = json.loads(str(res["diagnostics_json"]))
+    assert diag["method"] == method and diag["options"]["gamma"] == 0.05
+    if method == "pca":
+        assert diag["options"]["beta"] == 2.0
+
+
+def test_reconstruct_pca_needs_a_basis(walk_input, capsys):
+    d, inp = walk_input
+    assert main(["reconstruct", str(inp), "--method", "pca", "-o", str(d / "o.npz")]) == 2
+    assert "basis" in capsys.readouterr().err
+    assert not (d / "o.npz").exists()
+    assert main(["reconstruct", str(inp), "--method", "pca", "--basis", str(d / "nope.npz"),
+                 "-o", str(d / "o.npz")]) == 2
+    assert "nope.npz" in capsys.readouterr().err
+
+
+def test_basis_fit_then_reconstruct(walk_input, capsys):
+    d, inp = walk_input
+    P, sk = demo_walk()
+    train = d / "train.npz"
+    save_monocap_npz(train, poses_3d=P, skeleton=sk, fps=30.0)
+    bfile = d / "b.npz"
+    assert main(["basis", "fit", str(train), "-k", "4", "-o", str(bfile)]) == 0
+    assert "k=4" in capsys.readouterr().out
+    b = load_basis(bfile)
+    assert b.k == 4 and b.sources == ("train.npz",)
+    out = d / "o.npz"
+    assert main(["reconstruct", str(inp), "--method", "pca", "--basis", str(bfile), "-o", str(out)]) == 0
+    # trained on the test sequence itself (k=4 keeps 99.0 % of its variance): measured 9.6 mm
+    assert float(pa_mpjpe(load_monocap_npz(out)["poses_3d"], P).mean()) < 13.0
+    # BVH input (the embedded CMU excerpt, 40 frames at 120 Hz -> 10 at 30 Hz)
+    import monocap.data
+    from pathlib import Path
+    bvh = Path(monocap.data.__file__).parent / "cmu_35_01_head.bvh"
+    assert main(["basis", "fit", str(bvh), "-k", "3", "-o", str(d / "bvh.npz")]) == 0
+    assert "10 poses" in capsys.readouterr().out
+    # a file without poses_3d, an unsupported format, the output among the inputs
+    assert main(["basis", "fit", str(inp), "-o", str(d / "x.npz")]) == 2
+    assert main(["basis", "fit", str(d / "a.amc"), "-o", str(d / "x.npz")]) == 2
+    assert main(["basis", "fit", str(train), "-o", str(train)]) == 2
+    err = capsys.readouterr().err
+    assert "poses_3d" in err and "unsupported" in err and "one of the inputs" in err

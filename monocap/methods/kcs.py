@@ -317,22 +317,5 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
         r = np.sqrt(lxy2 + dz ** 2) + 1e-12
         dz = dz - ((r - L) * dz / r + slack * (dz - z)) / ((dz / r) ** 2 + slack)
     bnew = np.concatenate([bxy, dz[..., None]], -1)
-    # forward kinematics in the camera frame (tree bones, root at origin), then back to world
-    Xn = np.zeros_like(Xc)
-    bone_of = {c: k for k, c in enumerate(Ch)}
-    for j in _topological(skeleton):
-        p = skeleton.parents[j]
-        if p >= 0:
-            Xn[:, j] = Xn[:, p] + bnew[:, bone_of[j]]
-    return Xn @ R
-
-
-def _topological(skeleton: Skeleton) -> list[int]:
-    depth = []
-    for j in range(skeleton.num_joints):
-        d, k = 0, j
-        while skeleton.parents[k] != -1:
-            k = skeleton.parents[k]
-            d += 1
-        depth.append(d)
-    return sorted(range(skeleton.num_joints), key=lambda j: depth[j])
+    # X = B D (Eq. 4.36): root-relative joints from the new bones, then back to the world frame
+    return (skeleton.D[: len(tree)].T @ bnew) @ R

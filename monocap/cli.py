@@ -52,6 +52,8 @@ def _method_kwargs(args) -> dict:
                 kw[name] = v
         if getattr(args, "basis", None):
             kw["basis"] = args.basis
+        if getattr(args, "basis_k", None) is not None:
+            kw["k"] = args.basis_k
         if args.method == "pca" and getattr(args, "relative_variance", False):
             kw["relative_variance"] = True
         if args.method == "pca-periodic" and getattr(args, "offset", False):
@@ -251,6 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--beta", type=float, help="pca: bone-length variance weight, Eq. 4.21 (default 3); "
                    "--gamma and --iterations also apply to pca and pca-periodic")
     p.add_argument("--relative-variance", action="store_true", help="pca: relative bone-length variance")
+    p.add_argument("--basis-k", type=int, help="pca, pca-periodic: use only the first K base poses of the basis")
     p.add_argument("--offset", action="store_true", help="pca-periodic: also fit a constant per coefficient")
 
     p = sub.add_parser("evaluate", help="metrics of a predicted npz against a ground-truth npz")

@@ -27,7 +27,7 @@ def walk_input(tmp_path):
 def test_reconstruct_with_shipped_basis(walk_input, method, capsys):
     d, inp = walk_input
     out = d / f"{method}.npz"
-    extra = ["--beta", "2"] if method == "pca" else []
+    extra = ["--beta", "2", "--basis-k", "5"] if method == "pca" else []
     assert main(["reconstruct", str(inp), "--method", method, "--basis", "walk", "--gamma", "0.05", *extra,
                  "-o", str(out)]) == 0
     assert method in capsys.readouterr().out
@@ -38,7 +38,7 @@ def test_reconstruct_with_shipped_basis(walk_input, method, capsys):
     diag = json.loads(str(res["diagnostics_json"]))
     assert diag["method"] == method and diag["options"]["gamma"] == 0.05
     if method == "pca":
-        assert diag["options"]["beta"] == 2.0
+        assert diag["options"]["beta"] == 2.0 and diag["options"]["k"] == 5
 
 
 def test_reconstruct_pca_needs_a_basis(walk_input, capsys):

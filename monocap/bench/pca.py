@@ -10,6 +10,8 @@ trained leave-one-trial-out on other trials of the same motion class, k = 6 (Fig
 
 Metric: PA-MPJPE (mm, proper rotations), mean over frames, then over sequences and paths.  The
 Human3.6M columns of Table 4.2 need bases trained on Human3.6M and are not reproduced here.
+``--sweep`` adds the error against the number of base poses k (Fig. 4.8) and against beta
+(Fig. 4.10).
 """
 from __future__ import annotations
 
@@ -69,6 +71,47 @@ def _task(item):
     return out
 
 
+SWEEP_K = (2, 4, 6, 8, 10)
+SWEEP_BETA = (0.0, 0.3, 1.0, 3.0, 10.0, 30.0)
+
+
+def _sweep_task(item):
+    seq, basis, view = item
+    sk = get_skeleton("h36m17")
+    obs = simulate_observations(seq.poses, sk, seed=view)
+    W, m = obs.keypoints_2d, obs.confidence
+    err = lambda r: float(pa_mpjpe(r.poses_3d, seq.poses).mean())
+    out = {"group": seq.group}
+    for k in SWEEP_K:
+        out[("non-periodic, beta=3", "k", k)] = err(reconstruct_pca(W, sk, m, basis=basis, k=k))
+        out[("periodic", "k", k)] = err(reconstruct_pca_periodic(W, sk, m, basis=basis, k=k))
+    for beta in SWEEP_BETA:
+        out[("non-periodic, k=6", "beta", beta)] = err(reconstruct_pca(W, sk, m, basis=basis, k=K, beta=beta))
+    return out
+
+
+def sweep(walks, jumps, paths: int, workers) -> None:
+    """Fig. 4.8 (number of base poses) and Fig. 4.10 (beta) as tables: every 4th subject-35 walk and
+    13_11, seeds 0..paths-1, leave-one-trial-out bases with 10 components truncated to k."""
+    sk = get_skeleton("h36m17")
+    items = []
+    for w in walks[::4]:
+        b = fit_basis([x.poses for x in walks if x.name != w.name], sk, max(SWEEP_K))
+        items += [(w, b, v) for v in range(paths)]
+    bj = fit_basis(_other_jumps(), sk, max(SWEEP_K))
+    items += [(s, bj, v) for s in jumps for v in range(paths)]
+    res = parallel_map(_sweep_task, items, workers, progress="pca sweep")
+    for what, values in (("k", SWEEP_K), ("beta", SWEEP_BETA)):
+        labels = sorted({key[0] for r in res for key in r if isinstance(key, tuple) and key[1] == what})
+        rows = []
+        for label in labels:
+            for g in COLUMNS:
+                sel = [r for r in res if r["group"] == g]
+                rows.append([f"{label}, {g}"] + [float(np.mean([r[(label, what, v)] for r in sel])) for v in values])
+        print_table(f"PA-MPJPE (mm) against {what} (walk35: {len(walks[::4])} walks; {paths} paths each)",
+                    ["method, column"] + [f"{what}={v:g}" for v in values], rows)
+
+
 def run(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="monocap bench pca", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=int, default=20, help="simulated camera paths (seeds 0..N-1) per sequence")
@@ -77,6 +120,8 @@ def run(argv: list[str] | None = None) -> int:
                     help="walk bases from the other subject-35 walks (default) or every other CMU walk")
     ap.add_argument("--quick", action="store_true", help="3 walks, 2 paths, clean only")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ap.add_argument("--sweep", action="store_true", help="also PA-MPJPE against k (Fig. 4.8) and beta (Fig. 4.10), "
+                    "3 paths")
     args = ap.parse_args(argv)
     conds = [c.strip() for c in args.conditions.split(",") if c.strip()]
     for c in conds:
@@ -123,4 +168,6 @@ def run(argv: list[str] | None = None) -> int:
     print_table("runtime", ["method", "s per sequence", "frames per s"], rows)
     print(f"mean frames per sequence: {np.mean([r['frames'] for r in results]):.0f}; "
           f"{len(results)} runs in {wall:.0f} s wall\n")
+    if args.sweep:
+        sweep(walks, jump, min(paths, 3), args.workers)
     return 0

@@ -22,10 +22,14 @@ scale, so it also carries the person's heading.  Algorithm 1 alternates
      inverted with the Woodbury identity -- linear in the number of frames, no loop over frames.
    * periodic (Sec. 4.1.3): ``theta_l(t) = alpha_l sin(omega_l t + phi_l)`` (Eq. 4.18), 3k
      unknowns, minimising the reprojection error Eq. 4.19 with
-     :func:`scipy.optimize.least_squares` (analytic Jacobian), parametrised as
-     ``a_l sin(omega_l t') + c_l cos(omega_l t')`` with ``t'`` centred in the sequence (better
-     conditioned); ``omega`` is initialised from a grid search on the coefficients of a first
-     per-frame fit (see :func:`periodic_init`).
+     :func:`scipy.optimize.least_squares` (MINPACK Levenberg-Marquardt, analytic Jacobian) on
+     an equivalent compressed residual (``k`` instead of ``2J`` rows per frame, from a Cholesky
+     factor of each frame's normal matrix), parametrised as ``a_l sin(omega_l t') +
+     c_l cos(omega_l t')`` with ``t'`` centred in the sequence (better conditioned).  Start
+     values: cameras and per-frame coefficient tracks from a short non-periodic run
+     (``init_iterations`` alternations), then per track the best single sinusoid over a grid of
+     omega (:func:`periodic_init`).  Starting from the mean-pose cameras instead misses weak,
+     slow components (on synthetic data 3 of 5 camera paths ended in local minima).
 3. repeat until the reprojection error stops changing (relative change < ``tol``).
 
 The translation ``t_t`` is eliminated in the coefficient step (2D and 3D centred per frame on the
@@ -40,28 +44,21 @@ import numpy as np
 from .. import basis as _basis   # module import: monocap.basis imports monocap.methods.base
 from ..camera import camera_scale, estimate_weak_perspective, weak_perspective_project
 from ..skeleton import Skeleton
-from .base import InputError, Reconstruction, check_observations
+from .base import InputError, Reconstruction, check_observations, single_blas_thread
 
 __all__ = ["reconstruct_pca", "reconstruct_pca_periodic", "periodic_init", "periodic_coefficients"]
 
 
 # ----------------------------------------------------------------------------- shared pieces
-def _single_blas_thread():
-    """BLAS on one thread: the matrices here are tiny (k x k per frame), where BLAS threading only
-    adds overhead."""
-    try:
-        from threadpoolctl import threadpool_limits
-        return threadpool_limits(limits=1, user_api="blas")
-    except ImportError:  # optional speed-up only
-        import contextlib
-        return contextlib.nullcontext()
-
-
-def _prepare(keypoints_2d, skeleton, confidence, basis):
+def _prepare(keypoints_2d, skeleton, confidence, basis, k=None):
     if basis is None:
         raise InputError("a pose basis is required: basis='walk' | 'run' | 'jump' or a file from "
                          "`monocap basis fit` (CLI: --basis)")
     basis = _basis.load_basis(basis)
+    if k is not None:
+        if isinstance(k, bool) or int(k) != k or not 1 <= k <= basis.k:
+            raise InputError(f"k: the basis has {basis.k} base poses; k must be an integer in 1..{basis.k}, got {k!r}")
+        basis = basis.truncated(int(k))
     W, m = check_observations(keypoints_2d, skeleton, confidence)
     _basis.check_basis_skeleton(basis, skeleton)
     mu = (W * m[..., None]).sum((0, 1)) / m.sum()
@@ -220,16 +217,11 @@ def _check_basis_args(iterations, tol):
 
 
 # ----------------------------------------------------------------------------- non-periodic
-def reconstruct_pca(*args, **kwargs) -> Reconstruction:
-    """Non-periodic reconstruction with a learned pose basis (see :func:`_reconstruct_pca`)."""
-    with _single_blas_thread():
-        return _reconstruct_pca(*args, **kwargs)
-
-
-def _reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
+@single_blas_thread
+def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                      basis: _basis.PoseBasis | str = None, beta: float = 3.0, gamma: float = 0.0,
-                     relative_variance: bool = False, iterations: int = 20, tol: float = 1e-3,
-                     verbose: bool = False) -> Reconstruction:
+                     relative_variance: bool = False, k: int | None = None, iterations: int = 20,
+                     tol: float = 1e-3, verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints: per-frame basis coefficients with the
     bone-length variance regulariser (thesis Sec. 4.1.4, Eqs. 4.20-4.22, Algorithm 1).
 
@@ -244,6 +236,7 @@ def _reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: n
         gamma: camera flip regulariser (Eq. 4.12) of the camera step, 0 = off.
         relative_variance: use ``Var(b_i) / mean(b_i)^2`` (Sec. 4.1.4; normalised by the basis
             mean pose's bone lengths) instead of ``Var(b_i)``.
+        k: use only the first ``k`` base poses of the basis (default: all; Sec. 4.1.6.3).
         iterations: maximum camera/coefficient alternations.
         tol: stop when the relative change of the reprojection error over one alternation is
             below this.
@@ -264,7 +257,7 @@ def _reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: n
         (90, 17, 3)
     """
     t_start = time.perf_counter()
-    basis, W, m, mu, spread = _prepare(keypoints_2d, skeleton, confidence, basis)
+    basis, W, m, mu, spread = _prepare(keypoints_2d, skeleton, confidence, basis, k)
     _check_basis_args(iterations, tol)
     if not beta >= 0:
         raise InputError(f"beta must be >= 0, got {beta!r}")
@@ -346,14 +339,10 @@ def _periodic_fit(lin: _Linear, x0: np.ndarray, tc: np.ndarray, k: int, offset: 
     return res.x, float(2 * res.cost + const)
 
 
-def reconstruct_pca_periodic(*args, **kwargs) -> Reconstruction:
-    """Periodic reconstruction with a learned pose basis (see :func:`_reconstruct_pca_periodic`)."""
-    with _single_blas_thread():
-        return _reconstruct_pca_periodic(*args, **kwargs)
-
-
-def _reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
-                              basis: _basis.PoseBasis | str = None, gamma: float = 0.0, iterations: int = 20,
+@single_blas_thread
+def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
+                              basis: _basis.PoseBasis | str = None, gamma: float = 0.0, k: int | None = None,
+                              iterations: int = 20,
                               tol: float = 1e-3, offset: bool = False, init_beta: float = 3.0,
                               init_iterations: int = 3, omega_max: float = np.pi / 2, verbose: bool = False) -> Reconstruction:
     """Reconstruct a periodic 3D motion (walk, run) from 2D keypoints: every basis coefficient is
@@ -361,7 +350,7 @@ def _reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, conf
     Algorithm 1), ``3 k`` unknowns in all.
 
     Args:
-        keypoints_2d, skeleton, confidence, basis, gamma, iterations, tol: as
+        keypoints_2d, skeleton, confidence, basis, gamma, k, iterations, tol: as
             :func:`reconstruct_pca`.
         offset: also fit a constant per coefficient (``4 k`` unknowns; not in the thesis: lets a
             person whose mean pose differs from the basis mean be fitted).
@@ -374,8 +363,10 @@ def _reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, conf
         (rad/frame), ``phi`` (for frames numbered from 0) and ``offset`` per coefficient.
     """
     t_start = time.perf_counter()
-    basis, W, m, mu, spread = _prepare(keypoints_2d, skeleton, confidence, basis)
+    basis, W, m, mu, spread = _prepare(keypoints_2d, skeleton, confidence, basis, k)
     _check_basis_args(iterations, tol)
+    if isinstance(init_iterations, bool) or int(init_iterations) != init_iterations or init_iterations < 1:
+        raise InputError(f"init_iterations must be a positive integer, got {init_iterations!r}")
     T, k = W.shape[0], basis.k
     if T < 4:
         raise InputError(f"keypoints_2d: {T} frames; the periodic model needs at least 4")

@@ -168,6 +168,16 @@ def test_input_errors():
         reconstruct_pca_periodic(W[:3], sk, basis="walk")
     with pytest.raises(InputError, match="joints per frame"):
         reconstruct_pca(W[:, :10], sk, basis="walk")
+    with pytest.raises(InputError, match="1..6"):
+        reconstruct_pca(W, sk, basis="walk", k=7)
+
+
+def test_fewer_base_poses():
+    P, sk = demo_walk()
+    obs = _obs(0)
+    for fn in (reconstruct_pca, reconstruct_pca_periodic):
+        r = fn(obs.keypoints_2d, sk, obs.confidence, basis="walk", k=3)
+        assert np.asarray(r.diagnostics["coefficients"]).shape == (len(P), 3) and r.diagnostics["options"]["k"] == 3
 
 
 def _cmu_walks():

@@ -243,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", required=True, help="output .npz (written atomically)")
     p.add_argument("--lam", type=float, help="KCS: nuclear-norm weight (default 0.05)")
     p.add_argument("--iterations", type=int, help="KCS: camera/shape alternations (default 10)")
-    p.add_argument("--gamma", type=float, help="KCS: camera flip regulariser, Eq. 4.12 (default 0)")
+    p.add_argument("--gamma", type=float, help="KCS, pca: camera flip regulariser, Eq. 4.12 (default 0)")
     p.add_argument("--length-slack", type=float, help="KCS: softness of the bone-length constraint (default 0.2)")
     p.add_argument("--camera-regime", choices=["auto", "constant", "varying"],
                    help="KCS: is the person's image scale constant (e.g. far away) or varying (default auto)")

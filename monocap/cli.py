@@ -6,6 +6,8 @@
     monocap reconstruct INPUT.npz --method pca|pca-periodic --basis walk|run|jump|BASIS.npz [--beta B] -o OUT.npz
     monocap basis fit FILES... [--skeleton h36m17] [-k 6] -o BASIS.npz
     monocap bench kcs [--paths N] [--quick] [--scaling]
+    monocap classify INPUT.npz --basis walk|run|BASIS.npz [--window W] [--threshold X] [--json]
+                     [-o OUT.npz [--nonperiodic-basis jump|BASIS.npz]]
     monocap skeletons
 """
 from __future__ import annotations
@@ -44,15 +46,16 @@ def _method_kwargs(args) -> dict:
                 kw[name] = v
         if args.no_bone_step:
             kw["bone_step"] = False
-    elif args.method in ("pca", "pca-periodic"):
-        names = ("iterations", "gamma") + (("beta",) if args.method == "pca" else ())
+    elif args.method in ("pca", "pca-periodic", "pca-auto"):
+        names = (("beta",) if args.method == "pca-auto" else
+                 ("iterations", "gamma") + (("beta",) if args.method == "pca" else ()))
         for name in names:
             v = getattr(args, name, None)
             if v is not None:
                 kw[name] = v
         if getattr(args, "basis", None):
             kw["basis"] = args.basis
-        if getattr(args, "basis_k", None) is not None:
+        if getattr(args, "basis_k", None) is not None and args.method != "pca-auto":
             kw["k"] = args.basis_k
         if args.method == "pca" and getattr(args, "relative_variance", False):
             kw["relative_variance"] = True
@@ -219,6 +222,52 @@ def cmd_basis(args) -> int:
     return 0
 
 
+def cmd_classify(args) -> int:
+    from .classify import DEFAULT_THRESHOLD, classify_motion
+    from .io.npz import load_monocap_npz
+    inp = Path(args.input)
+    out = Path(args.output) if args.output else None
+    if out is not None:
+        if out.resolve() == inp.resolve():
+            return _fail(f"output {str(out)!r} is the input file; choose another name (inputs are never overwritten)")
+        if not out.parent.exists():
+            return _fail(f"output folder {str(out.parent)!r} does not exist")
+    d = load_monocap_npz(inp)
+    if d["keypoints_2d"] is None:
+        return _fail(f"{inp}: no 'keypoints_2d' to classify")
+    skel = d["skeleton"]
+    threshold = DEFAULT_THRESHOLD if args.threshold is None else args.threshold
+    t0 = time.perf_counter()
+    segs = classify_motion(d["keypoints_2d"], skel, d["confidence"], basis=args.basis, window=args.window,
+                           threshold=threshold, stride=args.stride)
+    dt = time.perf_counter() - t0
+    if args.json:
+        print(json.dumps([{"start": s.start, "end": s.end, "label": s.label, "error_px": s.error_px,
+                           "error_rel": s.error_rel} for s in segs]))
+    else:
+        T = d["keypoints_2d"].shape[0]
+        print(f"classify: {T} frames, basis {args.basis}, window {args.window}, threshold {threshold:g} of the "
+              f"person's 2D height ({dt:.1f} s)")
+        print("frames       label        periodic-model 2D error")
+        for s in segs:
+            print(s)
+    if args.output:
+        from .classify import reconstruct_pca_auto
+        from .io.npz import save_monocap_npz
+        rec = reconstruct_pca_auto(d["keypoints_2d"], skel, d["confidence"], basis=args.basis,
+                                   nonperiodic_basis=args.nonperiodic_basis, threshold=threshold,
+                                   window=args.window, segments=segs)
+        extra = {"cameras": rec.cameras, "translations": rec.translations,
+                 "diagnostics_json": json.dumps(rec.diagnostics, default=float)}
+        if d["poses_3d"] is not None:
+            extra["input_poses_3d"] = d["poses_3d"]
+        save_monocap_npz(out, keypoints_2d=d["keypoints_2d"], confidence=d["confidence"], poses_3d=rec.poses_3d,
+                         skeleton=skel, fps=d["fps"], **extra)
+        if not args.json:
+            print(f"pca-auto reconstruction ({', '.join(x['method'] for x in rec.diagnostics['segments'])}) -> {out}")
+    return 0
+
+
 def cmd_bench(args, rest) -> int:
     if args.which == "kcs":
         from .bench.kcs import run
@@ -283,6 +332,21 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--no-align", action="store_true", help="do not turn poses to a canonical heading")
     q.add_argument("-o", "--output", required=True, help="output basis .npz (written atomically)")
 
+    p = sub.add_parser("classify", help="periodic / non-periodic motion segments by the periodic model's 2D "
+                       "error (thesis Sec. 4.1.6.9)")
+    p.add_argument("input", help="monocap .npz with keypoints_2d (T, J, 2), optional confidence, skeleton")
+    p.add_argument("--basis", required=True, help="basis of the periodic motion: walk, run or a file from "
+                   "`monocap basis fit`")
+    p.add_argument("--window", type=int, default=10, help="frames per periodic reconstruction (default 10, thesis)")
+    p.add_argument("--threshold", type=float, help="2D error / person's 2D height above which a frame is "
+                   "non-periodic (default: calibrated on walks, see monocap/classify.py)")
+    p.add_argument("--stride", type=int, help="frames between windows (default window // 2)")
+    p.add_argument("--json", action="store_true", help="segments as one JSON line (end exclusive)")
+    p.add_argument("-o", "--output", help="also reconstruct with automatic switching (periodic model on periodic "
+                   "segments, non-periodic elsewhere) and write this monocap .npz (atomically)")
+    p.add_argument("--nonperiodic-basis", help="with -o: basis of the non-periodic segments (default --basis; "
+                   "the thesis uses one of all motions)")
+
     p = sub.add_parser("bench", help="reproduce thesis tables (needs ../shared/data)")
     p.add_argument("which", choices=["kcs", "pca"])
     return ap
@@ -297,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_bench(args, rest)
     args = ap.parse_args(argv)
     handlers = {"reconstruct": cmd_reconstruct, "evaluate": cmd_evaluate, "demo": cmd_demo,
-                "skeletons": cmd_skeletons, "basis": cmd_basis}
+                "skeletons": cmd_skeletons, "basis": cmd_basis, "classify": cmd_classify}
     try:
         return handlers[args.command](args)
     except BrokenPipeError:            # e.g. `monocap skeletons -v | head`

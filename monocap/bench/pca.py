@@ -12,6 +12,20 @@ Metric: PA-MPJPE (mm, proper rotations), mean over frames, then over sequences a
 Human3.6M columns of Table 4.2 need bases trained on Human3.6M and are not reproduced here.
 ``--sweep`` adds the error against the number of base poses k (Fig. 4.8) and against beta
 (Fig. 4.10).
+
+``--table41`` adds thesis Table 4.1: the 3D error e of Eq. 4.26 (``||W_in - W_rec||_F / f``, cm,
+:func:`monocap.metrics.thesis_error_e`) of each reconstruction after a per-frame similarity
+Procrustes alignment to the ground truth (proper rotations), mean over sequences and paths, on
+CMU walk (the 23 subject-35 walks), run (the subject-35 jogs 35_17, 35_23, 35_25, 35_24 =
+cmu/positions/train/running_1, _3, _4, _5) and jump (13_11).  Rows: periodic; non-periodic
+beta=0; "best" = the non-periodic beta of a grid (``TABLE41_BETAS``) with the lowest column mean
+(selected on the test sequences, as the thesis's "best reconstruction result achieved" row); "np
+all" = non-periodic with a basis of all motions (subject-35 walks, all cmu/positions runs and
+jumps, leave-one-trial-out), best over the same grid plus beta=0.  Bases are leave-one-trial-out
+per class (walk: the other 22 subject-35 walks; run: the other 5 files of cmu/positions/*/running;
+jump: the other jumps), k = 6.  e grows with the joint count J and shrinks with the frame count f
+(``sqrt(3 J / f)`` x a per-joint error), so it is comparable with the thesis only roughly (its
+joint set is not stated in the table).
 """
 from __future__ import annotations
 
@@ -23,7 +37,8 @@ import time
 import numpy as np
 
 from ..basis import fit_basis
-from ..metrics import pa_mpjpe
+from ..geometry import procrustes_align
+from ..metrics import pa_mpjpe, thesis_error_e
 from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from ..simulate import simulate_observations
 from ..skeleton import convert, get_skeleton
@@ -112,6 +127,95 @@ def sweep(walks, jumps, paths: int, workers) -> None:
                     ["method, column"] + [f"{what}={v:g}" for v in values], rows)
 
 
+#: Thesis Table 4.1 (e, Eq. 4.26, cm; CMU columns; None = "-").
+THESIS_TABLE41 = {"periodic": {"walk": 0.784, "run": 0.968, "jump": None},
+                  "np (beta=0)": {"walk": 0.295, "run": 0.661, "jump": 1.226},
+                  "best": {"walk": 0.183, "run": 0.523, "jump": 1.090},
+                  "np all": {"walk": 0.334, "run": 2.805, "jump": 1.313}}
+TABLE41_COLUMNS = ["walk", "run", "jump"]
+TABLE41_BETAS = (0.3, 1.0, 3.0, 10.0, 30.0)
+#: The identified subject-35 jogs of cmu/positions (cmu/README.md).
+RUNS_35 = {"35_17": "train/running/running_1.npz", "35_23": "train/running/running_3.npz",
+           "35_25": "train/running/running_4.npz", "35_24": "train/running/running_5.npz"}
+
+
+def _positions(rel: str) -> np.ndarray:
+    z = np.load(require_data("cmu/positions") / rel)
+    return convert(z["positions"].astype(np.float64)[::4], "cmu38", "h36m17")[0]
+
+
+def _all_positions(action: str) -> dict[str, np.ndarray]:
+    d = require_data("cmu/positions")
+    return {str(f.relative_to(d)): _positions(str(f.relative_to(d))) for f in sorted(d.glob(f"*/{action}/*.npz"))}
+
+
+def _e_cm(X: np.ndarray, P: np.ndarray) -> float:
+    """Eq. 4.26 in cm of per-frame PA-aligned poses."""
+    return 100.0 * thesis_error_e(P, procrustes_align(X, P))
+
+
+def _table41_task(item):
+    seq, b_class, b_all, view = item
+    sk = get_skeleton("h36m17")
+    obs = simulate_observations(seq.poses, sk, seed=view)
+    W, m = obs.keypoints_2d, obs.confidence
+    out = {"group": seq.group, ("periodic", None): _e_cm(reconstruct_pca_periodic(W, sk, m, basis=b_class).poses_3d,
+                                                         seq.poses)}
+    for beta in (0.0,) + TABLE41_BETAS:
+        out[("np", beta)] = _e_cm(reconstruct_pca(W, sk, m, basis=b_class, beta=beta).poses_3d, seq.poses)
+        out[("np all", beta)] = _e_cm(reconstruct_pca(W, sk, m, basis=b_all, beta=beta).poses_3d, seq.poses)
+    return out
+
+
+def table41(walks, paths: int, workers, test_walks=None) -> None:
+    """Thesis Table 4.1 (module docstring): e (Eq. 4.26, cm) on CMU walk / run / jump; bases from
+    ``walks`` (all subject-35 walks), tested on ``test_walks`` (default: all of them)."""
+    from .common import Sequence3D
+    sk = get_skeleton("h36m17")
+    runs_all = _all_positions("running")
+    jumps_all = _all_positions("jumping")
+    jump_key = "train/jumping/jumping_1.npz"
+    pool = {f"walk {w.name}": w.poses for w in walks}
+    pool.update({f"run {k}": v for k, v in runs_all.items()})
+    pool.update({f"jump {k}": v for k, v in jumps_all.items()})
+    tests = [(Sequence3D(w.name, "walk", w.poses), f"walk {w.name}", [w2.poses for w2 in walks if w2.name != w.name])
+             for w in (walks if test_walks is None else test_walks)]
+    tests += [(Sequence3D(n, "run", runs_all[rel]), f"run {rel}", [v for k, v in runs_all.items() if k != rel])
+              for n, rel in RUNS_35.items()]
+    tests += [(Sequence3D("13_11", "jump", jumps_all[jump_key]), f"jump {jump_key}",
+               [v for k, v in jumps_all.items() if k != jump_key])]
+    items = []
+    for seq, key, cls in tests:
+        b_class = fit_basis(cls, sk, K)
+        b_all = fit_basis([v for k, v in pool.items() if k != key], sk, K)
+        items += [(seq, b_class, b_all, v) for v in range(paths)]
+    res = parallel_map(_table41_task, items, workers, progress="table 4.1")
+    mean = lambda g, key: float(np.mean([r[key] for r in res if r["group"] == g]))
+    best_np = {g: min(TABLE41_BETAS, key=lambda b: mean(g, ("np", b))) for g in TABLE41_COLUMNS}
+    best_all = {g: min((0.0,) + TABLE41_BETAS, key=lambda b: mean(g, ("np all", b))) for g in TABLE41_COLUMNS}
+    ours = {"periodic": {g: mean(g, ("periodic", None)) for g in TABLE41_COLUMNS},
+            "np (beta=0)": {g: mean(g, ("np", 0.0)) for g in TABLE41_COLUMNS},
+            "best": {g: mean(g, ("np", best_np[g])) for g in TABLE41_COLUMNS},
+            "np all": {g: mean(g, ("np all", best_all[g])) for g in TABLE41_COLUMNS}}
+    fmt = lambda v: "-" if v is None else f"{v:.3f}"
+    rows = []
+    for row in THESIS_TABLE41:
+        cells = [row]
+        for g in TABLE41_COLUMNS:
+            cells += [f"{ours[row][g]:.3f}", fmt(THESIS_TABLE41[row][g])]
+        rows.append(cells)
+    rows.append(["beta of 'best'"] + sum([[f"{best_np[g]:g}", ""] for g in TABLE41_COLUMNS], []))
+    rows.append(["beta of 'np all'"] + sum([[f"{best_all[g]:g}", ""] for g in TABLE41_COLUMNS], []))
+    n = {g: sum(1 for s, _, _ in tests if s.group == g) for g in TABLE41_COLUMNS}
+    print_table(f"Table 4.1: e (Eq. 4.26, cm) of per-frame PA-aligned reconstructions; walk {n['walk']}, run "
+                f"{n['run']}, jump {n['jump']} sequences x {paths} paths; k={K}, leave-one-trial-out bases",
+                ["method"] + sum([[g, f"{g} thesis"] for g in TABLE41_COLUMNS], []), rows)
+    rows = [[f"np beta={b:g}"] + [mean(g, ("np", b)) for g in TABLE41_COLUMNS] for b in (0.0,) + TABLE41_BETAS]
+    rows += [[f"np all beta={b:g}"] + [mean(g, ("np all", b)) for g in TABLE41_COLUMNS]
+             for b in (0.0,) + TABLE41_BETAS]
+    print_table("Table 4.1 beta grid: e (cm)", ["method"] + TABLE41_COLUMNS, rows)
+
+
 def run(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="monocap bench pca", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=int, default=20, help="simulated camera paths (seeds 0..N-1) per sequence")
@@ -122,6 +226,8 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     ap.add_argument("--sweep", action="store_true", help="also PA-MPJPE against k (Fig. 4.8) and beta (Fig. 4.10), "
                     "3 paths")
+    ap.add_argument("--table41", action="store_true", help="also thesis Table 4.1 (e of Eq. 4.26, cm: walk, run, "
+                    "jump; periodic / beta=0 / best beta / all-motions basis), --paths paths")
     args = ap.parse_args(argv)
     conds = [c.strip() for c in args.conditions.split(",") if c.strip()]
     for c in conds:
@@ -170,4 +276,6 @@ def run(argv: list[str] | None = None) -> int:
           f"{len(results)} runs in {wall:.0f} s wall\n")
     if args.sweep:
         sweep(walks, jump, min(paths, 3), args.workers)
+    if args.table41:
+        table41(walks, paths, args.workers, test_walks)
     return 0

@@ -13,6 +13,16 @@ METHODS = {
     "pca-periodic": reconstruct_pca_periodic,
 }
 
+
+def _register_auto():
+    # monocap.classify builds on methods.pca, so it is imported after it
+    from ..classify import reconstruct_pca_auto
+    METHODS["pca-auto"] = reconstruct_pca_auto
+    return reconstruct_pca_auto
+
+
+reconstruct_pca_auto = _register_auto()
+
 __all__ = ["InputError", "Reconstruction", "check_observations", "reconstruct_kcs", "reconstruct_mean_pose",
            "reconstruct_mean_depth", "reconstruct_pca",
-           "reconstruct_pca_periodic", "METHODS"]
+           "reconstruct_pca_periodic", "reconstruct_pca_auto", "METHODS"]

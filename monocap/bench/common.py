@@ -16,7 +16,7 @@ from ..io.paths import shared_data_dir
 from ..skeleton import convert
 
 __all__ = ["Sequence3D", "cmu_walk35", "cmu_jump_13_11", "h36m_test_sequences", "parallel_map", "print_table",
-           "machine_line", "require_data"]
+           "print_runtime", "machine_line", "require_data"]
 
 
 @dataclass
@@ -133,6 +133,20 @@ def print_table(title: str, header: Sequence[str], rows: Sequence[Sequence], fil
     text = "\n".join(lines) + "\n"
     print(text, file=file or sys.stdout, flush=True)
     return text
+
+
+def print_runtime(results: Sequence[dict], labels: Iterable[str], wall_s: float) -> None:
+    """Runtime table of benchmark ``results`` (each ``{label: (error, seconds), "frames": T,
+    "cond": ...}``), over the clean runs when there are any."""
+    sel = [r for r in results if r.get("cond") == "clean"] or list(results)
+    rows = []
+    for label in labels:
+        dts = np.array([r[label][1] for r in sel])
+        frames = np.array([r["frames"] for r in sel])
+        rows.append([label, float(dts.mean()), float(frames.sum() / dts.sum())])
+    print_table("runtime", ["method", "s per sequence", "frames per s"], rows)
+    print(f"mean frames per sequence: {np.mean([r['frames'] for r in results]):.0f}; "
+          f"{len(results)} runs in {wall_s:.0f} s wall\n")
 
 
 def machine_line() -> str:

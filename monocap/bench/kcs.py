@@ -20,7 +20,8 @@ from ..metrics import pa_mpjpe
 from ..methods import reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose
 from ..simulate import corrupt_keypoints, simulate_observations
 from ..skeleton import get_skeleton
-from .common import (cmu_jump_13_11, cmu_walk35, h36m_test_sequences, machine_line, parallel_map, print_table)
+from .common import (cmu_jump_13_11, cmu_walk35, h36m_test_sequences, machine_line, parallel_map, print_runtime,
+                     print_table)
 
 #: Thesis Table 4.2 (3D error = PA-MPJPE, mm).
 THESIS_KCS = {"walk35": 18.94, "jump": 36.50, "h36m walk": 74.44, "h36m dir.": 80.83,
@@ -106,16 +107,7 @@ def run(argv: list[str] | None = None) -> int:
         rows.append(["thesis 4.1 (Table 4.2)"] + [THESIS_41[c] for c in COLUMNS])
         print_table(f"PA-MPJPE (mm), {cond}", ["method"] + COLUMNS, rows)
 
-    # runtime per sequence
-    rows = []
-    for label in METHODS:
-        sel = [r for r in results if r["cond"] == "clean"] or results
-        dts = np.array([r[label][1] for r in sel])
-        frames = np.array([r["frames"] for r in sel])
-        rows.append([label, float(dts.mean()), float(frames.sum() / dts.sum())])
-    print_table("runtime", ["method", "s per sequence", "frames per s"], rows)
-    print(f"mean frames per sequence: {np.mean([r['frames'] for r in results]):.0f}; "
-          f"{len(results)} runs in {wall:.0f} s wall\n")
+    print_runtime(results, METHODS, wall)
 
     if args.scaling:
         scaling()

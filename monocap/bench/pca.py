@@ -42,14 +42,18 @@ from ..metrics import pa_mpjpe, thesis_error_e
 from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from ..simulate import simulate_observations
 from ..skeleton import convert, get_skeleton
-from .common import cmu_jump_13_11, cmu_walk35, machine_line, parallel_map, print_table, require_data
+from .common import cmu_jump_13_11, cmu_walk35, machine_line, parallel_map, print_runtime, print_table, require_data
 
 #: Thesis Table 4.2 (3D error = PA-MPJPE, mm), row "4.1".
 THESIS_41 = {"walk35": 11.22, "jump": 45.49}
 COLUMNS = ["walk35", "jump"]
 K = 6
 CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(noise_pct=0.0, occlusion=0.1),
-              "noise 5%": dict(noise_pct=5.0, occlusion=0.0)}
+              "noise 5%": dict(noise_pct=5.0, occlusion=0.0),
+              # the occlusion and noise sweeps of Figs. 4.16 / 4.17
+              "5% missing": dict(noise_pct=0.0, occlusion=0.05), "20% missing": dict(noise_pct=0.0, occlusion=0.2),
+              "noise 10%": dict(noise_pct=10.0, occlusion=0.0), "noise 20%": dict(noise_pct=20.0, occlusion=0.0)}
+
 METHODS = {
     "4.1 non-periodic, beta=3 (monocap)": lambda W, sk, m, b: reconstruct_pca(W, sk, m, basis=b),
     "4.1 non-periodic, beta=0": lambda W, sk, m, b: reconstruct_pca(W, sk, m, basis=b, beta=0.0),
@@ -265,15 +269,7 @@ def run(argv: list[str] | None = None) -> int:
         rows.append(["thesis 4.1 (Table 4.2)"] + [THESIS_41[c] for c in COLUMNS])
         print_table(f"PA-MPJPE (mm), {cond}", ["method"] + COLUMNS, rows)
 
-    rows = []
-    sel = [r for r in results if r["cond"] == "clean"] or results
-    for label in METHODS:
-        dts = np.array([r[label][1] for r in sel])
-        frames = np.array([r["frames"] for r in sel])
-        rows.append([label, float(dts.mean()), float(frames.sum() / dts.sum())])
-    print_table("runtime", ["method", "s per sequence", "frames per s"], rows)
-    print(f"mean frames per sequence: {np.mean([r['frames'] for r in results]):.0f}; "
-          f"{len(results)} runs in {wall:.0f} s wall\n")
+    print_runtime(results, METHODS, wall)
     if args.sweep:
         sweep(walks, jump, min(paths, 3), args.workers)
     if args.table41:

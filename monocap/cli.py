@@ -28,6 +28,15 @@ def _fail(msg: str) -> int:
     return 2
 
 
+def _output_problem(inp: Path, out: Path) -> str | None:
+    """Why ``out`` cannot be written (inputs are never overwritten), or None."""
+    if out.resolve() == inp.resolve():
+        return f"output {str(out)!r} is the input file; choose another name (inputs are never overwritten)"
+    if not out.parent.exists():
+        return f"output folder {str(out.parent)!r} does not exist"
+    return None
+
+
 def _skeleton_from_args(args, default):
     from .skeleton import get_skeleton, load_skeleton_file
     if getattr(args, "skeleton_file", None):
@@ -71,10 +80,9 @@ def cmd_reconstruct(args) -> int:
 
     inp = Path(args.input)
     out = Path(args.output)
-    if out.resolve() == inp.resolve():
-        return _fail(f"output {str(out)!r} is the input file; choose another name (inputs are never overwritten)")
-    if not out.parent.exists():
-        return _fail(f"output folder {str(out.parent)!r} does not exist")
+    problem = _output_problem(inp, out)
+    if problem:
+        return _fail(problem)
     d = load_monocap_npz(inp)
     if d["keypoints_2d"] is None:
         return _fail(f"{inp}: no 'keypoints_2d' to reconstruct from")
@@ -227,11 +235,9 @@ def cmd_classify(args) -> int:
     from .io.npz import load_monocap_npz
     inp = Path(args.input)
     out = Path(args.output) if args.output else None
-    if out is not None:
-        if out.resolve() == inp.resolve():
-            return _fail(f"output {str(out)!r} is the input file; choose another name (inputs are never overwritten)")
-        if not out.parent.exists():
-            return _fail(f"output folder {str(out.parent)!r} does not exist")
+    problem = out is not None and _output_problem(inp, out)
+    if problem:
+        return _fail(problem)
     d = load_monocap_npz(inp)
     if d["keypoints_2d"] is None:
         return _fail(f"{inp}: no 'keypoints_2d' to classify")

@@ -90,6 +90,55 @@ def _task(item):
     return out
 
 
+H36M_COLUMNS = ["h36m walk", "h36m dir.", "h36m pose", "h36m photo"]
+THESIS_41_H36M = {"h36m walk": 71.54, "h36m dir.": 110.36, "h36m pose": 135.87, "h36m photo": 124.52,
+                  "h36m mean": 110.57}
+# Z-up world (Human3.6M) -> the Y-up frame of the bases: (x, y, z) -> (x, z, -y)
+_Z_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+
+
+def _h36m_bases() -> dict[str, object]:
+    """One basis per Table 4.2 action from the training subjects S1, S5, S6, S7, S8 (all takes)."""
+    from ..io.videopose3d import H36M_TRAIN_SUBJECTS, h36m_sequences, load_h36m_3d
+    from .common import H36M_TABLE_ACTIONS
+    data = load_h36m_3d(require_data("h36m") / "data_3d_h36m.npz")
+    sk = get_skeleton("h36m17")
+    out = {}
+    for col, action in H36M_TABLE_ACTIONS.items():
+        seqs = [convert(p, "h36m32", "h36m17")[0] @ _Z_TO_Y_UP.T
+                for _, _, p in h36m_sequences(data, H36M_TRAIN_SUBJECTS, [action])]
+        out[f"h36m {col}"] = fit_basis(seqs, sk, K, sources=[f"H36M {s} {action}" for s in H36M_TRAIN_SUBJECTS])
+    return out
+
+
+def _h36m_task(item):
+    seq, basis, view = item
+    sk = get_skeleton("h36m17")
+    W = seq.cameras[view].project(seq.poses)
+    out = {"group": seq.group, "name": seq.name, "view": view, "cond": "clean", "frames": len(seq.poses)}
+    for label, fn in METHODS.items():
+        t0 = time.perf_counter()
+        r = fn(W, sk, None, basis)
+        out[label] = (float(pa_mpjpe(r.poses_3d, seq.poses).mean()), time.perf_counter() - t0)
+    return out
+
+
+def h36m_columns(workers) -> None:
+    """The Human3.6M columns of Table 4.2, row 4.1: S9/S11 through their 4 real cameras, bases
+    trained per action on S1, S5, S6, S7, S8 (the basis never sees a test subject)."""
+    from .common import h36m_test_sequences
+    bases = _h36m_bases()
+    items = [(s, bases[s.group], v) for s in h36m_test_sequences() for v in range(4)]
+    res = parallel_map(_h36m_task, items, workers, progress="pca bench h36m")
+    rows = []
+    for label in METHODS:
+        vals = [float(np.mean([r[label][0] for r in res if r["group"] == g])) for g in H36M_COLUMNS]
+        rows.append([label] + vals + [float(np.mean(vals))])
+    rows.append(["thesis 4.1 (Table 4.2)"] + [THESIS_41_H36M[c] for c in H36M_COLUMNS + ["h36m mean"]])
+    print_table(f"PA-MPJPE (mm), Human3.6M S9/S11, 4 real cameras ({len(items)} runs), per-action bases from "
+                f"S1/S5/S6/S7/S8", ["method"] + H36M_COLUMNS + ["h36m mean"], rows)
+
+
 SWEEP_K = (2, 4, 6, 8, 10)
 SWEEP_BETA = (0.0, 0.3, 1.0, 3.0, 10.0, 30.0)
 
@@ -230,6 +279,8 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     ap.add_argument("--sweep", action="store_true", help="also PA-MPJPE against k (Fig. 4.8) and beta (Fig. 4.10), "
                     "3 paths")
+    ap.add_argument("--h36m", action="store_true", help="also the Human3.6M columns of Table 4.2 (per-action "
+                    "bases from the training subjects)")
     ap.add_argument("--table41", action="store_true", help="also thesis Table 4.1 (e of Eq. 4.26, cm: walk, run, "
                     "jump; periodic / beta=0 / best beta / all-motions basis), --paths paths")
     args = ap.parse_args(argv)
@@ -270,6 +321,8 @@ def run(argv: list[str] | None = None) -> int:
         print_table(f"PA-MPJPE (mm), {cond}", ["method"] + COLUMNS, rows)
 
     print_runtime(results, METHODS, wall)
+    if args.h36m:
+        h36m_columns(args.workers)
     if args.sweep:
         sweep(walks, jump, min(paths, 3), args.workers)
     if args.table41:

@@ -274,6 +274,24 @@ def cmd_classify(args) -> int:
     return 0
 
 
+def cmd_plot(args) -> int:
+    from .io.npz import load_monocap_npz
+    from .plots import plot_convergence
+    d = load_monocap_npz(args.input)
+    rep = d.get("reprojection_px")
+    if rep is None or np.asarray(rep).size == 0:
+        return _fail(f"{args.input}: no 'reprojection_px'; plot the output of `monocap reconstruct`")
+    problem = _output_problem(Path(args.input), Path(args.output))
+    if problem:
+        return _fail(problem)
+    try:
+        out = plot_convergence(args.output, rep, title=f"convergence: {Path(args.input).name}")
+    except ImportError as e:
+        return _fail(str(e))
+    print(f"wrote {out} ({np.asarray(rep).size} steps, final reprojection error {float(np.asarray(rep)[-1]):.2f} px)")
+    return 0
+
+
 def cmd_bench(args, rest) -> int:
     if args.which == "kcs":
         from .bench.kcs import run
@@ -353,6 +371,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--nonperiodic-basis", help="with -o: basis of the non-periodic segments (default --basis; "
                    "the thesis uses one of all motions)")
 
+    p = sub.add_parser("plot", help="plots (needs the `plot` extra: matplotlib)")
+    p.add_argument("what", choices=["convergence"], help="convergence: reprojection error per step (Figs. 4.12, 4.29)")
+    p.add_argument("input", help="an output .npz of `monocap reconstruct`")
+    p.add_argument("-o", "--output", required=True, help="PNG file (written atomically)")
+
     p = sub.add_parser("bench", help="reproduce thesis tables (needs ../shared/data)")
     p.add_argument("which", choices=["kcs", "pca"])
     return ap
@@ -367,7 +390,8 @@ def main(argv: list[str] | None = None) -> int:
         return cmd_bench(args, rest)
     args = ap.parse_args(argv)
     handlers = {"reconstruct": cmd_reconstruct, "evaluate": cmd_evaluate, "demo": cmd_demo,
-                "skeletons": cmd_skeletons, "basis": cmd_basis, "classify": cmd_classify}
+                "skeletons": cmd_skeletons, "basis": cmd_basis, "classify": cmd_classify,
+                "plot": cmd_plot}
     try:
         return handlers[args.command](args)
     except BrokenPipeError:            # e.g. `monocap skeletons -v | head`

@@ -33,6 +33,7 @@ import argparse
 import shlex
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -139,6 +140,25 @@ def h36m_columns(workers) -> None:
                 f"S1/S5/S6/S7/S8", ["method"] + H36M_COLUMNS + ["h36m mean"], rows)
 
 
+def _plot_conditions(results, conds, plot_dir) -> None:
+    """Figs. 4.16 / 4.17: PA-MPJPE against the fraction of missing joints and against noise, for
+    the conditions that were run (clean counts as 0 %)."""
+    from ..plots import plot_series
+    for kind, key, fig in (("missing", "occlusion", "Fig. 4.16"), ("noise", "noise_pct", "Fig. 4.17")):
+        levels = sorted({(CONDITIONS[c][key] * (100 if key == "occlusion" else 1), c) for c in conds
+                         if c == "clean" or kind in c})
+        if len(levels) < 2:
+            continue
+        series = {}
+        for label in METHODS:
+            for col in COLUMNS:
+                ys = [np.mean([r[label][0] for r in results if r["cond"] == c and r["group"] == col]) for _, c in levels]
+                series[f"{label}, {col}"] = ([x for x, _ in levels], ys)
+        out = plot_series(Path(plot_dir) / f"pca_{kind}.png", series, title=f"{fig}: PA-MPJPE against {kind}",
+                          xlabel=f"{kind} (%)", ylabel="PA-MPJPE (mm)")
+        print(f"plot: {out}\n")
+
+
 SWEEP_K = (2, 4, 6, 8, 10)
 SWEEP_BETA = (0.0, 0.3, 1.0, 3.0, 10.0, 30.0)
 
@@ -158,7 +178,7 @@ def _sweep_task(item):
     return out
 
 
-def sweep(walks, jumps, paths: int, workers) -> None:
+def sweep(walks, jumps, paths: int, workers, plot_dir=None) -> None:
     """Fig. 4.8 (number of base poses) and Fig. 4.10 (beta) as tables: every 4th subject-35 walk and
     13_11, seeds 0..paths-1, leave-one-trial-out bases with 10 components truncated to k."""
     sk = get_skeleton("h36m17")
@@ -178,6 +198,13 @@ def sweep(walks, jumps, paths: int, workers) -> None:
                 rows.append([f"{label}, {g}"] + [float(np.mean([r[(label, what, v)] for r in sel])) for v in values])
         print_table(f"PA-MPJPE (mm) against {what} (walk35: {len(walks[::4])} walks; {paths} paths each)",
                     ["method, column"] + [f"{what}={v:g}" for v in values], rows)
+        if plot_dir is not None:
+            from ..plots import plot_series
+            fig = {"k": "Fig. 4.8", "beta": "Fig. 4.10"}[what]
+            out = plot_series(Path(plot_dir) / f"pca_sweep_{what}.png", {r[0]: (values, r[1:]) for r in rows},
+                              title=f"{fig}: PA-MPJPE against {what}", xlabel=what, ylabel="PA-MPJPE (mm)",
+                              logx=(what == "beta"))
+            print(f"plot: {out}\n")
 
 
 #: Thesis Table 4.1 (e, Eq. 4.26, cm; CMU columns; None = "-").
@@ -279,6 +306,8 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     ap.add_argument("--sweep", action="store_true", help="also PA-MPJPE against k (Fig. 4.8) and beta (Fig. 4.10), "
                     "3 paths")
+    ap.add_argument("--plot-dir", type=Path, default=None, help="also save the sweeps as PNG plots there "
+                    "(needs matplotlib: pip install 'monocap[plot]')")
     ap.add_argument("--h36m", action="store_true", help="also the Human3.6M columns of Table 4.2 (per-action "
                     "bases from the training subjects)")
     ap.add_argument("--table41", action="store_true", help="also thesis Table 4.1 (e of Eq. 4.26, cm: walk, run, "
@@ -321,10 +350,12 @@ def run(argv: list[str] | None = None) -> int:
         print_table(f"PA-MPJPE (mm), {cond}", ["method"] + COLUMNS, rows)
 
     print_runtime(results, METHODS, wall)
+    if args.plot_dir is not None:
+        _plot_conditions(results, conds, args.plot_dir)
     if args.h36m:
         h36m_columns(args.workers)
     if args.sweep:
-        sweep(walks, jump, min(paths, 3), args.workers)
+        sweep(walks, jump, min(paths, 3), args.workers, args.plot_dir)
     if args.table41:
         table41(walks, paths, args.workers, test_walks)
     return 0

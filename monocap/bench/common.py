@@ -16,7 +16,7 @@ from ..io.paths import shared_data_dir
 from ..skeleton import convert
 
 __all__ = ["Sequence3D", "cmu_walk35", "cmu_jump_13_11", "h36m_test_sequences", "parallel_map", "print_table",
-           "print_runtime", "machine_line", "require_data"]
+           "print_runtime", "group_mean", "machine_line", "require_data"]
 
 
 @dataclass
@@ -133,6 +133,12 @@ def print_table(title: str, header: Sequence[str], rows: Sequence[Sequence], fil
     text = "\n".join(lines) + "\n"
     print(text, file=file or sys.stdout, flush=True)
     return text
+
+
+def group_mean(results: Sequence[dict], label: str, cond: str, group: str) -> float:
+    """Mean error of method ``label`` over the runs of one condition and column (NaN if none)."""
+    sel = [r[label][0] for r in results if r.get("cond") == cond and r["group"] == group]
+    return float(np.mean(sel)) if sel else float("nan")
 
 
 def print_runtime(results: Sequence[dict], labels: Iterable[str], wall_s: float) -> None:

@@ -20,8 +20,8 @@ from ..metrics import pa_mpjpe
 from ..methods import reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose
 from ..simulate import corrupt_keypoints, simulate_observations
 from ..skeleton import get_skeleton
-from .common import (cmu_jump_13_11, cmu_walk35, h36m_test_sequences, machine_line, parallel_map, print_runtime,
-                     print_table)
+from .common import (cmu_jump_13_11, cmu_walk35, group_mean, h36m_test_sequences, machine_line, parallel_map,
+                     print_runtime, print_table)
 
 #: Thesis Table 4.2 (3D error = PA-MPJPE, mm).
 THESIS_KCS = {"walk35": 18.94, "jump": 36.50, "h36m walk": 74.44, "h36m dir.": 80.83,
@@ -92,16 +92,8 @@ def run(argv: list[str] | None = None) -> int:
     for cond in conds:
         rows = []
         for label in METHODS:
-            row = [label]
-            for col in COLUMNS:
-                if col == "h36m mean":
-                    vals = [np.mean([r[label][0] for r in results if r["cond"] == cond and r["group"] == g])
-                            for g in COLUMNS[2:6] if any(r["group"] == g and r["cond"] == cond for r in results)]
-                    v = float(np.mean(vals)) if len(vals) == 4 else float("nan")
-                else:
-                    sel = [r[label][0] for r in results if r["cond"] == cond and r["group"] == col]
-                    v = float(np.mean(sel)) if sel else float("nan")
-                row.append(v)
+            row = [label] + [group_mean(results, label, cond, col) for col in COLUMNS[:-1]]
+            row.append(float(np.mean(row[3:7])))       # h36m mean of the four action columns (NaN if one is missing)
             rows.append(row)
         rows.append(["thesis KCS (Table 4.2)"] + [THESIS_KCS[c] for c in COLUMNS])
         rows.append(["thesis 4.1 (Table 4.2)"] + [THESIS_41[c] for c in COLUMNS])

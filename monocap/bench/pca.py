@@ -43,7 +43,8 @@ from ..metrics import pa_mpjpe, thesis_error_e
 from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from ..simulate import simulate_observations
 from ..skeleton import convert, get_skeleton
-from .common import cmu_jump_13_11, cmu_walk35, machine_line, parallel_map, print_runtime, print_table, require_data
+from .common import (cmu_jump_13_11, cmu_walk35, group_mean, machine_line, parallel_map, print_runtime, print_table,
+                     require_data)
 
 #: Thesis Table 4.2 (3D error = PA-MPJPE, mm), row "4.1".
 THESIS_41 = {"walk35": 11.22, "jump": 45.49}
@@ -133,7 +134,7 @@ def h36m_columns(workers) -> None:
     res = parallel_map(_h36m_task, items, workers, progress="pca bench h36m")
     rows = []
     for label in METHODS:
-        vals = [float(np.mean([r[label][0] for r in res if r["group"] == g])) for g in H36M_COLUMNS]
+        vals = [group_mean(res, label, "clean", g) for g in H36M_COLUMNS]
         rows.append([label] + vals + [float(np.mean(vals))])
     rows.append(["thesis 4.1 (Table 4.2)"] + [THESIS_41_H36M[c] for c in H36M_COLUMNS + ["h36m mean"]])
     print_table(f"PA-MPJPE (mm), Human3.6M S9/S11, 4 real cameras ({len(items)} runs), per-action bases from "
@@ -341,11 +342,7 @@ def run(argv: list[str] | None = None) -> int:
     for cond in conds:
         rows = []
         for label in METHODS:
-            row = [label]
-            for col in COLUMNS:
-                sel = [r[label][0] for r in results if r["cond"] == cond and r["group"] == col]
-                row.append(float(np.mean(sel)) if sel else float("nan"))
-            rows.append(row)
+            rows.append([label] + [group_mean(results, label, cond, col) for col in COLUMNS])
         rows.append(["thesis 4.1 (Table 4.2)"] + [THESIS_41[c] for c in COLUMNS])
         print_table(f"PA-MPJPE (mm), {cond}", ["method"] + COLUMNS, rows)
 

@@ -449,20 +449,23 @@ def _map(source: str, target: str, spec: Sequence[tuple[str, Sequence[str] | str
 
 _MAP_SPECS: dict[tuple[str, str], list] = {
     ("h36m32", "h36m17"): [(H36M17_NAMES[k], _H36M32_NAMES[i], "") for k, i in enumerate(H36M32_TO_17)],
-    # 3d-pose-baseline's SH <-> H36M correspondence: MPII thorax sits where H36M has "Spine"
-    # (~45 px apart in the image), MPII upper neck at H36M "Thorax", head top at H36M "Head".
+    # The thesis's (RepNet's) SH <-> H36M correspondence, checked on the data (median image distance
+    # of SH detections to projected H36M joints, S1/S5/S9, 4 cameras): MPII thorax -> H36M Thorax
+    # 14 px, upper neck -> Neck/Nose 18 px, head top -> Head 23 px; H36M Spine has no MPII joint
+    # (the MPII thorax is 43 px from it, which is what 3d-pose-baseline's map pairs it with).
     ("mpii16", "h36m17"): [
         ("Hip", "Pelvis", ""), ("RHip", "RHip", ""), ("RKnee", "RKnee", ""), ("RFoot", "RAnkle", ""),
         ("LHip", "LHip", ""), ("LKnee", "LKnee", ""), ("LFoot", "LAnkle", ""),
-        ("Spine", "Thorax", "(3d-pose-baseline convention; not the same point)"),
-        ("Thorax", "UpperNeck", ""), ("Neck/Nose", None, "(MPII has no nose)"), ("Head", "HeadTop", ""),
+        ("Spine", None, "(MPII has no spine joint)"),
+        ("Thorax", "Thorax", ""), ("Neck/Nose", "UpperNeck", "(upper neck; ~18 px from the H36M joint)"),
+        ("Head", "HeadTop", "(head top; ~23 px from the H36M head end)"),
         ("LShoulder", "LShoulder", ""), ("LElbow", "LElbow", ""), ("LWrist", "LWrist", ""),
         ("RShoulder", "RShoulder", ""), ("RElbow", "RElbow", ""), ("RWrist", "RWrist", ""),
     ],
     ("h36m17", "mpii16"): [
         ("RAnkle", "RFoot", ""), ("RKnee", "RKnee", ""), ("RHip", "RHip", ""), ("LHip", "LHip", ""),
         ("LKnee", "LKnee", ""), ("LAnkle", "LFoot", ""), ("Pelvis", "Hip", ""),
-        ("Thorax", "Spine", "(3d-pose-baseline convention)"), ("UpperNeck", "Thorax", ""),
+        ("Thorax", "Thorax", ""), ("UpperNeck", "Neck/Nose", ""),
         ("HeadTop", "Head", ""), ("RWrist", "RWrist", ""), ("RElbow", "RElbow", ""),
         ("RShoulder", "RShoulder", ""), ("LShoulder", "LShoulder", ""), ("LElbow", "LElbow", ""),
         ("LWrist", "LWrist", ""),

@@ -84,4 +84,4 @@ def test_bad_input_gives_one_line_error(walk_files, capsys, case):
 def test_skeleton_map_listing(capsys):
     assert main(["skeletons", "--map", "mpii16", "h36m17"]) == 0
     text = capsys.readouterr().out
-    assert "Neck/Nose <- (not available)" in text
+    assert "Spine <- (not available)" in text and "Neck/Nose <- UpperNeck" in text

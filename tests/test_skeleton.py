@@ -224,17 +224,19 @@ def test_h36m32_to_h36m17_keeps_the_videopose3d_joints():
     assert [src[i] for i in keep][11:14] == ["LeftArm", "LeftForeArm", "LeftHand"]
 
 
-def test_mpii16_to_h36m17_marks_the_nose_missing():
+def test_mpii16_to_h36m17_marks_the_spine_missing():
     sk = get_skeleton("mpii16")
     X = np.random.default_rng(3).normal(size=(4, 16, 2)) * 100
     out, conf = convert(X, "mpii16", "h36m17")
-    nose = H36M17_NAMES.index("Neck/Nose")
+    nose = H36M17_NAMES.index("Spine")
     assert np.array_equal(conf[:, nose], np.zeros(4)) and np.array_equal(out[:, nose], np.zeros((4, 2)))
     others = [j for j in range(17) if j != nose]
     assert np.array_equal(conf[:, others], np.ones((4, 16)))
     assert np.array_equal(out[:, H36M17_NAMES.index("Hip")], X[:, sk.index("Pelvis")])
     assert np.array_equal(out[:, H36M17_NAMES.index("Head")], X[:, sk.index("HeadTop")])
     assert np.array_equal(out[:, H36M17_NAMES.index("LWrist")], X[:, sk.index("LWrist")])
+    assert np.array_equal(out[:, H36M17_NAMES.index("Thorax")], X[:, sk.index("Thorax")])
+    assert np.array_equal(out[:, H36M17_NAMES.index("Neck/Nose")], X[:, sk.index("UpperNeck")])
 
 
 def test_h36m17_to_mpii16_and_back_is_exact_on_the_shared_joints():
@@ -242,10 +244,10 @@ def test_h36m17_to_mpii16_and_back_is_exact_on_the_shared_joints():
     mid, c1 = convert(X, "h36m17", "mpii16")
     assert mid.shape == (3, 16, 3) and np.array_equal(c1, np.ones((3, 16)))
     back, c2 = convert(mid, "mpii16", "h36m17", confidence=c1)
-    shared = [j for j, n in enumerate(H36M17_NAMES) if n != "Neck/Nose"]
+    shared = [j for j, n in enumerate(H36M17_NAMES) if n != "Spine"]
     assert np.array_equal(back[:, shared], X[:, shared])
     assert np.array_equal(c2[:, shared], np.ones((3, 16)))
-    assert np.array_equal(c2[:, H36M17_NAMES.index("Neck/Nose")], np.zeros(3))
+    assert np.array_equal(c2[:, H36M17_NAMES.index("Spine")], np.zeros(3))
 
 
 def test_coco17_to_h36m17_hip_is_the_mean_of_the_hips_with_the_lower_confidence():

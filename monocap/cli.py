@@ -6,6 +6,8 @@
     monocap reconstruct INPUT.npz --method pca|pca-periodic --basis walk|run|jump|BASIS.npz [--beta B] -o OUT.npz
     monocap basis fit FILES... [--skeleton h36m17] [-k 6] -o BASIS.npz
     monocap bench kcs [--paths N] [--quick] [--scaling]
+    monocap bench repnet [--model M] [--model-gt M] [--model-nokcs M] [--quick]
+    monocap train repnet --h36m DIR [--input-2d sh|gt] [--no-kcs] -o MODEL.safetensors
     monocap classify INPUT.npz --basis walk|run|BASIS.npz [--window W] [--threshold X] [--json]
                      [-o OUT.npz [--nonperiodic-basis jump|BASIS.npz]]
     monocap skeletons
@@ -70,6 +72,8 @@ def _method_kwargs(args) -> dict:
             kw["relative_variance"] = True
         if args.method == "pca-periodic" and getattr(args, "offset", False):
             kw["offset"] = True
+    elif args.method == "repnet" and getattr(args, "model", None):
+        kw["model"] = args.model
     return kw
 
 
@@ -101,6 +105,9 @@ def cmd_reconstruct(args) -> int:
     t0 = time.perf_counter()
     rec = fn(W, skel, conf, **_method_kwargs(args))
     dt = time.perf_counter() - t0
+    if rec.skeleton.joints != skel.joints:      # the method lifted on its own joint set (repnet)
+        W, conf = convert(W, skel.name, rec.skeleton.name, conf)
+        skel = rec.skeleton
     diag = dict(rec.diagnostics)
     extra = {
         "cameras": rec.cameras, "translations": rec.translations,
@@ -140,9 +147,12 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+_DEMO_KW = {"pca": {"basis": "walk"}, "pca-periodic": {"basis": "walk"}, "pca-auto": {"basis": "walk"}}
+
+
 def cmd_demo(args) -> int:
     from .io.npz import save_monocap_npz
-    from .methods import reconstruct_kcs, reconstruct_mean_depth
+    from .methods import METHODS, reconstruct_mean_depth
     from .metrics import evaluate_all, pa_mpjpe
     from .simulate import simulate_observations
 
@@ -154,12 +164,14 @@ def cmd_demo(args) -> int:
           f"{obs.params['elevation_deg']:.1f} deg, drift {obs.params['drift_deg_per_frame']:+.3f} deg/frame, "
           f"noise {args.noise}% , missing {args.missing * 100:.0f}%")
     t0 = time.perf_counter()
-    rec = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
+    rec = METHODS[args.method](obs.keypoints_2d, sk, obs.confidence, **_DEMO_KW.get(args.method, {}))
     dt = time.perf_counter() - t0
     res = evaluate_all(rec.poses_3d, P, sk)
     base = float(pa_mpjpe(reconstruct_mean_depth(obs.keypoints_2d, sk, obs.confidence).poses_3d, P).mean())
-    print(f"KCS reconstruction: {dt:.3f} s ({len(P) / dt:.0f} frames/s), {rec.diagnostics['iterations']} iterations, "
-          f"reprojection error {rec.diagnostics['reprojection_px'][-1]:.2f} px")
+    its = rec.diagnostics.get("iterations")
+    rep = rec.diagnostics.get("reprojection_px") or [float("nan")]
+    print(f"{args.method} reconstruction: {dt:.3f} s ({len(P) / dt:.0f} frames/s)"
+          + (f", {its} iterations" if its is not None else "") + f", reprojection error {rep[-1]:.2f} px")
     print(f"PA-MPJPE {res['pa_mpjpe_mm']:.1f} mm (baseline mean-pose depth: {base:.1f} mm), "
           f"PCK3D {res['pck3d_150mm_pct']:.1f} %, bone-length std {res['bone_length_std_mm']:.1f} mm")
     if args.output:
@@ -292,12 +304,20 @@ def cmd_plot(args) -> int:
     return 0
 
 
+def _cmd_train(args) -> int:
+    from .repnet.cli import cmd_train
+    return cmd_train(args)
+
+
 def cmd_bench(args, rest) -> int:
     if args.which == "kcs":
         from .bench.kcs import run
         return run(rest)
     if args.which == "pca":
         from .bench.pca import run
+        return run(rest)
+    if args.which == "repnet":
+        from .bench.repnet import run
         return run(rest)
     return _fail(f"unknown benchmark {args.which!r}")
 
@@ -328,6 +348,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--relative-variance", action="store_true", help="pca: relative bone-length variance")
     p.add_argument("--basis-k", type=int, help="pca, pca-periodic: use only the first K base poses of the basis")
     p.add_argument("--offset", action="store_true", help="pca-periodic: also fit a constant per coefficient")
+    p.add_argument("--model", help="repnet: model file from `monocap train repnet` (default: the shipped model, "
+                   "trained on Human3.6M; see monocap/models/MODEL_CARD.md)")
 
     p = sub.add_parser("evaluate", help="metrics of a predicted npz against a ground-truth npz")
     p.add_argument("prediction")
@@ -336,6 +358,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--allow-reflection", action="store_true", help="PA alignment may reflect (author's code)")
 
     p = sub.add_parser("demo", help="reconstruct the embedded CMU walk from a simulated camera")
+    p.add_argument("--method", choices=sorted(METHODS), default="kcs", help="reconstruction method (pca methods "
+                   "use the shipped walk basis; repnet the shipped model)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise", type=float, default=0.0, help="noise, %% of the largest 2D range of motion")
     p.add_argument("--missing", type=float, default=0.0, help="fraction of missing joints")
@@ -376,8 +400,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("input", help="an output .npz of `monocap reconstruct`")
     p.add_argument("-o", "--output", required=True, help="PNG file (written atomically)")
 
+    from .repnet.cli import add_train_parser
+    add_train_parser(sub)
+
     p = sub.add_parser("bench", help="reproduce thesis tables (needs ../shared/data)")
-    p.add_argument("which", choices=["kcs", "pca"])
+    p.add_argument("which", choices=["kcs", "pca", "repnet"])
     return ap
 
 
@@ -391,7 +418,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     handlers = {"reconstruct": cmd_reconstruct, "evaluate": cmd_evaluate, "demo": cmd_demo,
                 "skeletons": cmd_skeletons, "basis": cmd_basis, "classify": cmd_classify,
-                "plot": cmd_plot}
+                "plot": cmd_plot, "train": _cmd_train}
     try:
         return handlers[args.command](args)
     except BrokenPipeError:            # e.g. `monocap skeletons -v | head`

@@ -62,11 +62,12 @@ def orthonormalize_rows(M: np.ndarray) -> np.ndarray:
 
 def procrustes_align(pred: np.ndarray, target: np.ndarray, *, scale: bool = True,
                      allow_reflection: bool = False, weights: np.ndarray | None = None,
-                     return_transform: bool = False):
+                     return_transform: bool = False, translate: bool = True):
     """Similarity Procrustes: align ``pred`` to ``target`` per leading index.
 
     Minimises ``sum_j w_j ||s R p_j + t - q_j||^2`` over rotation R (det +1 unless
-    ``allow_reflection``), scale s (1 if ``scale`` is False) and translation t.
+    ``allow_reflection``), scale s (1 if ``scale`` is False) and translation t (0 if
+    ``translate`` is False: rotation and scale about the origin).
 
     Args:
         pred, target: ``(..., J, d)``.
@@ -81,8 +82,11 @@ def procrustes_align(pred: np.ndarray, target: np.ndarray, *, scale: bool = True
         raise ValueError(f"procrustes_align: pred {P.shape} and target {Q.shape} must have the same (..., J, d) shape")
     w = np.ones(P.shape[:-1]) if weights is None else np.broadcast_to(np.asarray(weights, float), P.shape[:-1])
     wsum = np.maximum(w.sum(-1, keepdims=True), 1e-12)[..., None]
-    muP = (w[..., None] * P).sum(-2, keepdims=True) / wsum
-    muQ = (w[..., None] * Q).sum(-2, keepdims=True) / wsum
+    if translate:
+        muP = (w[..., None] * P).sum(-2, keepdims=True) / wsum
+        muQ = (w[..., None] * Q).sum(-2, keepdims=True) / wsum
+    else:
+        muP = muQ = np.zeros(P.shape[:-2] + (1, P.shape[-1]))
     P0, Q0 = P - muP, Q - muQ
     H = np.swapaxes(w[..., None] * Q0, -1, -2) @ P0  # (..., d, d) = sum_j w q p^T
     U, S, Vt = np.linalg.svd(H)

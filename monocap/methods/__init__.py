@@ -4,6 +4,7 @@ from .base import InputError, Reconstruction, check_observations
 from .baselines import reconstruct_mean_depth, reconstruct_mean_pose
 from .kcs import reconstruct_kcs
 from .pca import reconstruct_pca, reconstruct_pca_periodic
+from .repnet import reconstruct_repnet
 
 METHODS = {
     "kcs": reconstruct_kcs,
@@ -11,6 +12,7 @@ METHODS = {
     "mean-depth": reconstruct_mean_depth,
     "pca": reconstruct_pca,
     "pca-periodic": reconstruct_pca_periodic,
+    "repnet": reconstruct_repnet,
 }
 
 
@@ -25,4 +27,4 @@ reconstruct_pca_auto = _register_auto()
 
 __all__ = ["InputError", "Reconstruction", "check_observations", "reconstruct_kcs", "reconstruct_mean_pose",
            "reconstruct_mean_depth", "reconstruct_pca",
-           "reconstruct_pca_periodic", "reconstruct_pca_auto", "METHODS"]
+           "reconstruct_pca_periodic", "reconstruct_pca_auto", "reconstruct_repnet", "METHODS"]

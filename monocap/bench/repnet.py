@@ -1,0 +1,216 @@
+"""RepNet on Human3.6M S9/S11 (thesis Tables 5.1, 5.2, 5.3, 5.5, 5.6), thesis numbers beside ours.
+
+All actions, all four cameras, every frame of the 10 Hz copy (PROTOCOLS.md).  Evaluation joints:
+the 16 joints that the Stacked-Hourglass detections share with h36m17 (all but Spine); the
+network's 17th joint is reported separately.  Per-action numbers pool every take, camera and
+subject of an action; the average is the mean of the 15 per-action means.
+
+    monocap bench repnet [--model SH.safetensors] [--model-gt GT.safetensors]
+                         [--model-nokcs NOKCS.safetensors] [--quick] [--seed 0]
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from ..metrics import mpjpe, pa_mpjpe, pck3d, symmetry_error
+from ..skeleton import get_skeleton
+from .common import machine_line, print_table, require_data
+
+#: Thesis column order of Tables 5.1/5.2/5.6.
+TH_ACTIONS = ("Directions", "Discussion", "Eating", "Greeting", "Phoning", "Photo", "Posing", "Purchases",
+              "Sitting", "SittingDown", "Smoking", "Waiting", "Walking", "WalkDog", "WalkTogether")
+_SHORT = ("Dir.", "Disc.", "Eat", "Greet", "Phone", "Photo", "Pose", "Purch.", "Sit", "SitD", "Smoke", "Wait",
+          "Walk", "WalkD", "WalkT")
+
+
+def _t(vals, avg):
+    return dict(zip(TH_ACTIONS, vals)) | {"Avg.": avg}
+
+
+THESIS = {
+    "5.2 RepNet": _t([53.0, 58.3, 59.6, 66.5, 72.8, 71.0, 56.7, 69.6, 78.3, 95.2, 66.6, 58.5, 63.2, 57.5, 49.9], 65.1),
+    "5.2 RepNet-noKCS": _t([63.1, 67.4, 71.5, 78.5, 85.9, 82.6, 70.8, 82.7, 92.2, 116.6, 77.6, 72.2, 65.3, 73.2, 69.6],
+                           77.9),
+    "5.2 RepNet+2DGT": _t([33.6, 38.8, 32.6, 37.5, 36.0, 44.1, 37.8, 34.9, 39.2, 52.0, 37.5, 39.8, 34.1, 40.3, 34.9],
+                          38.2),
+    "5.1 RepNet": _t([77.5, 85.2, 82.7, 93.8, 93.9, 101.0, 82.9, 102.6, 100.5, 125.8, 88.0, 84.8, 72.6, 78.8, 79.0],
+                     89.9),
+    "5.1 RepNet+2DGT": _t([50.0, 53.5, 44.7, 51.6, 49.0, 58.7, 48.8, 51.3, 51.1, 66.0, 46.6, 50.6, 42.5, 38.8, 60.4],
+                          50.9),
+    "5.6 +N(0,5)": _t([54.0, 56.8, 52.7, 56.5, 54.4, 59.7, 55.7, 54.1, 56.3, 68.5, 56.1, 58.7, 57.6, 56.7, 55.3], 56.9),
+    "5.6 +N(0,10)": _t([70.4, 72.2, 72.8, 75.1, 70.2, 84.1, 68.4, 89.3, 74.0, 94.1, 68.3, 74.3, 67.7, 73.5, 70.0],
+                       74.9),
+    "5.6 +N(0,15)": _t([86.3, 88.0, 87.5, 89.9, 84.0, 98.1, 84.0, 104.2, 87.4, 107.7, 82.3, 89.3, 85.1, 89.0, 86.0],
+                       89.9),
+    "5.6 +N(0,20)": _t([101.6, 103.0, 101.6, 104.5, 97.5, 112.2, 99.3, 118.1, 100.9, 121.5, 95.9, 104.0, 101.6, 104.7,
+                        102.3], 104.6),
+}
+#: Table 5.3 (mean, median, PCK3D) and the symmetry columns of Tables 5.5/5.6 (mean, std, max).
+THESIS_53 = {"SH": (65.1, 60.0, 93.0), "GT": (38.2, 36.0, 98.6)}
+THESIS_SYM = {"KCS": (8.2, 3.8, 20.5), "noKCS": (31.9, 9.3, 61.3), "GT": (6.2, 3.7, 20.8), 5: (9.6, 4.0, 25.0),
+              10: (13.0, 3.8, 24.2), 15: (17.6, 4.2, 32.1), 20: (22.7, 4.5, 37.5)}
+#: S9 sequences whose ground truth is misaligned with the video (h36m/README.md).
+BAD_S9 = ("Greeting", "SittingDown 1", "Waiting 1")
+
+
+class _TestSet:
+    def __init__(self, quick: bool):
+        from ..io.videopose3d import base_action
+        from ..repnet.data import h36m_split
+        d = require_data("h36m")
+        subjects = ("S9",) if quick else ("S9", "S11")
+        sp = h36m_split(d, subjects, ["Walking", "Directions", "Posing", "Photo"] if quick else None)
+        self.sp = sp
+        lens = [len(p) for p in sp.poses_cam]
+        self.action = np.concatenate([[base_action(a)] * n for (_, a, _), n in zip(sp.names, lens)])
+        self.seq = np.concatenate([[f"{s}/{a}"] * n for (s, a, _), n in zip(sp.names, lens)])
+        G = np.concatenate(sp.poses_cam).astype(np.float64)
+        self.gt = G - G[:, :1]
+        self.gt2d = np.concatenate(sp.gt_2d).astype(np.float64)
+        self.sh2d = np.concatenate(sp.sh_2d).astype(np.float64)
+        self.shm = np.concatenate(sp.sh_mask).astype(np.float64)
+        self.actions = [a for a in TH_ACTIONS if (self.action == a).any()]
+        sk = get_skeleton("h36m17")
+        self.skeleton = sk
+        self.eval_joints = np.array([j for j, n in enumerate(sk.joints) if n != "Spine"])
+
+
+def _per_action(ts: _TestSet, per_frame: np.ndarray) -> dict:
+    out = {a: float(per_frame[ts.action == a].mean()) for a in ts.actions}
+    out["Avg."] = float(np.mean([out[a] for a in ts.actions]))
+    return out
+
+
+def _evaluate(ts: _TestSet, lifter, W, m) -> dict:
+    X, K, _, _ = lifter.lift(W, m)
+    ej = ts.eval_joints
+    pa = pa_mpjpe(X[:, ej], ts.gt[:, ej])
+    Xc = lifter.poses_camera_frame(X, K)
+    p1 = mpjpe(Xc[:, ej], ts.gt[:, ej], root=None)
+    sym = symmetry_error(X, ts.skeleton)
+    return {"pa": pa, "p1": p1, "sym": sym, "pa17": pa_mpjpe(X, ts.gt), "X": X,
+            "pa_refl": pa_mpjpe(X[:, ej], ts.gt[:, ej], allow_reflection=True),
+            "pck": pck3d(X[:, ej], ts.gt[:, ej])}
+
+
+def _row(label, res: dict, actions) -> list:
+    return [label] + [res.get(a, float("nan")) for a in actions] + [res["Avg."]]
+
+
+def run(argv: list[str] | None = None) -> int:
+    from ..repnet.lift import default_model_path, load_lifter
+    ap = argparse.ArgumentParser(prog="monocap bench repnet", description=__doc__.splitlines()[0])
+    ap.add_argument("--model", help="model trained on Stacked-Hourglass 2D (default: the shipped model)")
+    ap.add_argument("--model-gt", help="model trained on ground-truth 2D (RepNet+2DGT rows, Table 5.6)")
+    ap.add_argument("--model-nokcs", help="model trained without the KCS layer (RepNet-noKCS rows, Table 5.5)")
+    ap.add_argument("--quick", action="store_true", help="S9, four actions only")
+    ap.add_argument("--noise", default="5,10,15,20", help="Table 5.6 noise levels, px")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the Table 5.6 noise")
+    args = ap.parse_args(argv)
+    t_all = time.perf_counter()
+    print(machine_line())
+    ts = _TestSet(args.quick)
+    n = len(ts.gt)
+    print(f"Human3.6M {'S9' if args.quick else 'S9, S11'}: {len(ts.sp.names)} sequence-camera pairs, {n} frames, "
+          f"{len(ts.actions)} actions; evaluation joints: all h36m17 but Spine (16)\n")
+    acts, short = ts.actions, [s for a, s in zip(TH_ACTIONS, _SHORT) if a in ts.actions]
+    sh = load_lifter(args.model or default_model_path())
+    print(f"model (SH): {sh.path}")
+    res_sh = _evaluate(ts, sh, ts.sh2d, ts.shm)
+    res_gt = res_nokcs = None
+    gt = None
+    if args.model_gt:
+        gt = load_lifter(args.model_gt)
+        print(f"model (GT 2D): {gt.path}")
+        res_gt = _evaluate(ts, gt, ts.gt2d, None)
+    if args.model_nokcs:
+        nk = load_lifter(args.model_nokcs)
+        print(f"model (no KCS): {nk.path}")
+        res_nokcs = _evaluate(ts, nk, ts.sh2d, ts.shm)
+    print()
+    hdr = ["Protocol-II (PA-MPJPE mm)"] + short + ["Avg."]
+    rows = [_row("thesis RepNet", THESIS["5.2 RepNet"], acts), _row("monocap RepNet (SH)", _per_action(ts, res_sh["pa"]), acts)]
+    if res_nokcs:
+        rows += [_row("thesis RepNet-noKCS", THESIS["5.2 RepNet-noKCS"], acts),
+                 _row("monocap RepNet-noKCS (SH)", _per_action(ts, res_nokcs["pa"]), acts)]
+    rows.append(_row("monocap SH model, GT 2D input", _per_action(ts, _evaluate(ts, sh, ts.gt2d, None)["pa"]), acts))
+    if res_gt:
+        rows += [_row("thesis RepNet+2DGT", THESIS["5.2 RepNet+2DGT"], acts),
+                 _row("monocap RepNet+2DGT", _per_action(ts, res_gt["pa"]), acts)]
+    rows.append(_row("monocap RepNet (SH), reflections allowed*", _per_action(ts, res_sh["pa_refl"]), acts))
+    if res_gt:
+        rows.append(_row("monocap RepNet+2DGT, reflections allowed*", _per_action(ts, res_gt["pa_refl"]), acts))
+    print_table("Table 5.2: Protocol II (PA-MPJPE, mm)", hdr, rows)
+    print("* Procrustes may also reflect (as the author's released evaluation code does); every other row uses "
+          "proper rotations only (PROTOCOLS.md). The gap is the share of depth-mirrored outputs.\n")
+    rows = [_row("thesis RepNet", THESIS["5.1 RepNet"], acts), _row("monocap RepNet (SH)", _per_action(ts, res_sh["p1"]), acts)]
+    if res_gt:
+        rows += [_row("thesis RepNet+2DGT", THESIS["5.1 RepNet+2DGT"], acts),
+                 _row("monocap RepNet+2DGT", _per_action(ts, res_gt["p1"]), acts)]
+    print_table("Table 5.1: Protocol I (MPJPE, mm; rotation from the estimated camera, no alignment)",
+                ["Protocol-I (MPJPE mm)"] + short + ["Avg."], rows)
+    rows = []
+    for label, res, key in (("RepNet (SH)", res_sh, "SH"), ("RepNet+2DGT", res_gt, "GT")):
+        if res is None:
+            continue
+        th = THESIS_53[key]
+        rows.append([label, th[0], _per_action(ts, res["pa"])["Avg."], th[1], float(np.median(res["pa"])), th[2],
+                     res["pck"]])
+    print_table("Table 5.3: mean / median PA-MPJPE (mm) and PCK3D@150 (%)",
+                ["", "thesis mean", "mean", "thesis median", "median", "thesis PCK3D", "PCK3D"], rows)
+    rows = []
+    for label, res, key in (("H36M KCS (SH)", res_sh, "KCS"), ("H36M noKCS (SH)", res_nokcs, "noKCS"),
+                            ("H36M KCS (GT 2D)", res_gt, "GT")):
+        if res is None:
+            continue
+        s = res["sym"]
+        rows.append([label, *THESIS_SYM[key], float(s.mean()), float(s.std()), float(s.max())])
+    gsym = symmetry_error(ts.gt, ts.skeleton)
+    rows.append(["ground truth (S9/S11)", 0.7, 0.8, 2.6, float(gsym.mean()), float(gsym.std()), float(gsym.max())])
+    print_table("Table 5.5: symmetry error (mm)", ["", "thesis mean", "thesis std", "thesis max", "mean", "std", "max"],
+                rows)
+    if res_gt:
+        rng = np.random.default_rng(args.seed)
+        rows = [_row("thesis GT", THESIS["5.2 RepNet+2DGT"], acts) + list(THESIS_SYM["GT"]),
+                _row("monocap GT", _per_action(ts, res_gt["pa"]), acts) +
+                [float(res_gt["sym"].mean()), float(res_gt["sym"].std()), float(res_gt["sym"].max())]]
+        for sigma in (float(s) for s in args.noise.split(",") if s.strip()):
+            r = _evaluate(ts, gt, ts.gt2d + rng.normal(0.0, sigma, ts.gt2d.shape), None)
+            key = int(sigma) if sigma.is_integer() else sigma
+            if f"5.6 +N(0,{key})" in THESIS:
+                rows.append(_row(f"thesis GT+N(0,{key})", THESIS[f"5.6 +N(0,{key})"], acts) + list(THESIS_SYM[key]))
+            rows.append(_row(f"monocap GT+N(0,{key})", _per_action(ts, r["pa"]), acts) +
+                        [float(r["sym"].mean()), float(r["sym"].std()), float(r["sym"].max())])
+        print_table(f"Table 5.6: ground-truth 2D + Gaussian noise (PA-MPJPE mm; symmetry mm), noise seed {args.seed}",
+                    ["Protocol-II"] + short + ["Avg.", "sym mean", "sym std", "sym max"], rows)
+    # the 17th joint and the known-bad S9 sequences, for the record
+    bad = np.isin(ts.seq, [f"S9/{a}" for a in BAD_S9])
+    print(f"SH model, all 17 joints: PA-MPJPE {_per_action(ts, res_sh['pa17'])['Avg.']:.2f} mm (16 joints: "
+          f"{_per_action(ts, res_sh['pa'])['Avg.']:.2f})")
+    if bad.any():
+        print(f"SH model on the S9 sequences with misaligned ground truth ({', '.join(BAD_S9)}): "
+              f"{res_sh['pa'][bad].mean():.2f} mm vs {res_sh['pa'][~bad].mean():.2f} mm on the other frames "
+              f"(kept in every number above)")
+    _throughput(sh, ts.sh2d, ts.shm)
+    print(f"\nbench repnet: {time.perf_counter() - t_all:.0f} s wall")
+    return 0
+
+
+def _throughput(lifter, W, m) -> None:
+    import torch
+    N = min(len(W), 20000)
+    lifter.lift(W[:1000], m[:1000])
+    t = time.perf_counter()
+    lifter.lift(W[:N], m[:N])
+    dt = time.perf_counter() - t
+    lat = []
+    for i in range(200):
+        t1 = time.perf_counter()
+        lifter.lift(W[i:i + 1], m[i:i + 1])
+        lat.append(time.perf_counter() - t1)
+    print(f"inference: {N / dt:.0f} poses/s batched ({N} poses incl. normalisation, torch {torch.__version__}, "
+          f"{torch.get_num_threads()} threads); single pose {1000 * np.median(lat):.2f} ms median, "
+          f"{1000 * np.percentile(lat, 95):.2f} ms p95")

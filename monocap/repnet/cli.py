@@ -1,0 +1,137 @@
+"""``monocap train repnet``: argument parsing and the data assembly for :func:`train_repnet`."""
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..methods.base import InputError
+
+__all__ = ["add_train_parser", "cmd_train"]
+
+
+def add_train_parser(sub) -> None:
+    p = sub.add_parser("train", help="train a model (RepNet, thesis Ch. 5; needs torch)")
+    tsub = p.add_subparsers(dest="train_command", required=True)
+    q = tsub.add_parser("repnet", help="weakly supervised RepNet training (WGAN-GP, unpaired 2D and 3D)",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    src = q.add_argument_group("data (either --h36m, or --data-3d with --data-2d)")
+    src.add_argument("--h36m", help="folder with the VideoPose3D Human3.6M files (train subjects only are read)")
+    src.add_argument("--input-2d", choices=["sh", "gt"], default="sh",
+                     help="with --h36m: Stacked-Hourglass detections or ground-truth projections")
+    src.add_argument("--subjects", default="S1,S5,S6,S7,S8", help="with --h36m: training subjects")
+    src.add_argument("--data-3d", nargs="+", help="monocap .npz files with poses_3d (h36m17 or convertible)")
+    src.add_argument("--data-2d", nargs="+", help="monocap .npz files with keypoints_2d (+ confidence)")
+    q.add_argument("-o", "--output", required=True, help="model file (.safetensors, written atomically)")
+    q.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
+    q.add_argument("--epochs", type=float, default=20.0, help="passes over the 2D poses")
+    q.add_argument("--max-minutes", type=float, help="stop (and save) after this much training time")
+    q.add_argument("--batch-size", type=int, default=32)
+    q.add_argument("--lr", type=float, default=1e-4)
+    q.add_argument("--lr-decay-epochs", default="5,10,15", help="divide the learning rate by 10 after these epochs")
+    q.add_argument("--critic-steps", type=int, default=1, help="critic updates per generator update")
+    q.add_argument("--no-kcs", action="store_true", help="critic without the KCS path (thesis ablation)")
+    q.add_argument("--architecture", choices=["released", "thesis"], default="released",
+                   help="shared residual block (author's code) or separate branches (thesis text)")
+    q.add_argument("--kcs-hidden", type=int, default=100, help="width of the layers after the KCS layer")
+    q.add_argument("--pose-scale", type=float, default=1.0, help="3D poses enter the networks in metres x this")
+    q.add_argument("--norm", choices=["l1", "fro"], default="l1", help="loss norm: released code's L1 or the "
+                   "thesis's Frobenius norm")
+    q.add_argument("--joint-weights", choices=["released", "uniform"], default="released",
+                   help="2D-loss weights: 0.1 for Neck/Nose and Head (released code) or uniform")
+    q.add_argument("--dropout", type=float, default=0.2, help="fraction of 2D samples with random joints dropped")
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--threads", type=int, help="torch CPU threads (default: torch's)")
+    q.add_argument("--val-every", type=int, default=1000, help="steps between validation lines in the log")
+    q.add_argument("--checkpoint-every", type=int, default=2000, help="steps between checkpoints")
+    q.add_argument("--float32", action="store_true", help="store float32 weights (default float16)")
+    q.add_argument("--log", help="also append the log lines to this file")
+    q.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _npz_training_set(files_3d, files_2d, seed):
+    from ..io.npz import load_monocap_npz
+    from ..skeleton import convert, get_skeleton
+    from .data import make_training_set
+    sk = get_skeleton("h36m17")
+    P, W, V = [], [], []
+    for f in files_3d:
+        d = load_monocap_npz(f)
+        if d["poses_3d"] is None:
+            raise InputError(f"{f}: no 'poses_3d' (--data-3d needs 3D poses)")
+        P.append(d["poses_3d"] if d["skeleton"].name == sk.name else convert(d["poses_3d"], d["skeleton"].name, sk.name)[0])
+    for f in files_2d:
+        d = load_monocap_npz(f)
+        if d["keypoints_2d"] is None:
+            raise InputError(f"{f}: no 'keypoints_2d' (--data-2d needs 2D keypoints)")
+        w, c = d["keypoints_2d"], d["confidence"]
+        if d["skeleton"].name != sk.name:
+            w, c = convert(w, d["skeleton"].name, sk.name, c)
+        W.append(w)
+        V.append(np.ones(w.shape[:2]) if c is None else c)
+    return make_training_set(np.concatenate(P), np.concatenate(W), np.concatenate(V), sk, seed=seed,
+                             description=f"{len(files_3d)} 3D file(s), {len(files_2d)} 2D file(s)")
+
+
+def cmd_train(args) -> int:
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        raise InputError("RepNet training needs PyTorch: pip install torch==2.13.0") from None
+    from ..skeleton import get_skeleton
+    from .data import h36m_training_set
+    from .model import RepNetConfig
+    from .train import TrainConfig, train_repnet
+
+    out = Path(args.output)
+    if not out.parent.exists():
+        raise InputError(f"output folder {str(out.parent)!r} does not exist")
+    if out.exists() and not args.resume:
+        raise InputError(f"{out} exists; choose another name or pass --resume to continue its checkpoint "
+                         f"(models are never overwritten)")
+    t0 = time.perf_counter()
+    if args.h36m:
+        subjects = tuple(s.strip() for s in args.subjects.split(",") if s.strip())
+        ts = h36m_training_set(args.h36m, subjects, args.input_2d, seed=args.seed)
+        data_info = {"dataset": "Human3.6M", "subjects": list(subjects), "input_2d": args.input_2d,
+                     "licence": "Human3.6M: research-only, non-commercial (vision.imar.ro/human3.6m)"}
+    elif args.data_3d and args.data_2d:
+        ts = _npz_training_set(args.data_3d, args.data_2d, args.seed)
+        data_info = {"dataset": "files", "data_3d": [Path(f).name for f in args.data_3d],
+                     "data_2d": [Path(f).name for f in args.data_2d]}
+    else:
+        raise InputError("give --h36m DIR, or both --data-3d and --data-2d")
+    logf = open(args.log, "a") if args.log else None
+
+    def log(msg: str) -> None:
+        print(msg, file=sys.stderr if not args.no_progress else sys.stdout, flush=True)
+        if logf:
+            logf.write(msg + "\n")
+            logf.flush()
+
+    log(f"data: {ts.description}; ignored joints {list(ts.ignored_joints)} ({time.perf_counter() - t0:.1f} s)")
+    sk = get_skeleton("h36m17")
+    mcfg = RepNetConfig(num_joints=sk.num_joints, architecture=args.architecture, kcs=not args.no_kcs,
+                        kcs_hidden=args.kcs_hidden, pose_scale=args.pose_scale)
+    decay = tuple(float(x) for x in args.lr_decay_epochs.split(",") if x.strip())
+    tcfg = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, lr_decay_epochs=decay,
+                       critic_steps=args.critic_steps, norm=args.norm, joint_weights=args.joint_weights,
+                       dropout=args.dropout, seed=args.seed, max_minutes=args.max_minutes, val_every=args.val_every,
+                       checkpoint_every=args.checkpoint_every, threads=args.threads, half=not args.float32)
+    info = {"data": data_info, "command": "monocap " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+            "torch": __import__("torch").__version__}
+    eval_joints = np.array([j for j in range(sk.num_joints) if sk.joints[j] not in ts.ignored_joints])
+    summary = train_repnet(ts.poses_3d, ts.keypoints_2d, ts.visible, sk, out, model_cfg=mcfg, cfg=tcfg,
+                           resume=args.resume, validation=ts.validation, eval_joints=eval_joints,
+                           ignored_joints=ts.ignored_joints, info=info, log=log, progress=not args.no_progress,
+                           output_scale=ts.output_scale)
+    last = summary["history"][-1] if summary["history"] else {}
+    log(json.dumps({k: last.get(k) for k in ("step", "epoch", "val_pa_mpjpe_mm", "val_symmetry_mm")}))
+    if logf:
+        logf.close()
+    return 0

@@ -1,0 +1,181 @@
+"""RepNet data preprocessing (thesis Sec. 5.6) and the Human3.6M training/test sets.
+
+* 3D training poses are root-centred, then rotated and scaled onto a template pose by Procrustes
+  on the shoulders and hips (rotation and scale about the root), so that the camera regressor
+  alone carries the view and the scale (:func:`align_to_template`).
+* A 2D pose is centred at its root joint and divided by the standard deviation of its visible
+  coordinates (:func:`normalise_2d`); missing joints are zero columns with zero loss weight.
+
+This module needs only numpy; the networks are in :mod:`monocap.repnet.model`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..geometry import procrustes_align
+from ..methods.base import InputError
+from ..skeleton import Skeleton, convert
+
+__all__ = ["ALIGN_JOINTS", "align_to_template", "normalise_2d", "H36MSplit", "h36m_split"]
+
+#: Joints whose Procrustes fit removes a 3D pose's rotation and scale (Sec. 5.6).
+ALIGN_JOINTS = ("LShoulder", "RShoulder", "LHip", "RHip")
+
+
+def align_to_template(poses: np.ndarray, skeleton: Skeleton, template: np.ndarray | None = None, *,
+                      return_scale: bool = False):
+    """Root-centre ``poses (N, J, 3)`` and rotate/scale each onto ``template`` (default: the
+    skeleton's rest pose) by Procrustes on :data:`ALIGN_JOINTS` about the root.  With
+    ``return_scale`` also returns the per-pose scale factors ``(N,)``."""
+    P = np.asarray(poses, dtype=np.float64)
+    if template is None:
+        if skeleton.rest_pose is None:
+            raise ValueError(f"skeleton {skeleton.name!r} has no rest pose; pass a template")
+        template = skeleton.rest_pose
+    T = np.asarray(template, dtype=np.float64)
+    r = skeleton.root
+    P = P - P[:, r:r + 1]
+    T = T - T[r:r + 1]
+    w = np.zeros(skeleton.num_joints)
+    w[[skeleton.index(n) for n in ALIGN_JOINTS]] = 1.0
+    _, (s, R, _) = procrustes_align(P, np.broadcast_to(T, P.shape), weights=w, translate=False,
+                                    return_transform=True)
+    out = s[:, None, None] * (P @ np.swapaxes(R, -1, -2))
+    return (out, s) if return_scale else out
+
+
+def normalise_2d(keypoints: np.ndarray, mask: np.ndarray, root: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centre each 2D pose at its root and divide it by the std of its visible coordinates.
+
+    Args:
+        keypoints: ``(N, J, 2)``; mask: ``(N, J)``, > 0 = visible.
+        root: root joint; where it is not visible, the mean of the visible joints is the centre.
+    Returns:
+        ``(normalised (N, J, 2) with missing joints 0, centre (N, 2), scale (N,))`` such that
+        ``keypoints ~= normalised * scale + centre`` on visible joints.
+    Raises:
+        InputError: a pose with fewer than 2 visible joints or no spread.
+    """
+    vis = np.asarray(mask) > 0
+    W = np.where(vis[..., None], np.asarray(keypoints, dtype=np.float64), 0.0)   # missing may be NaN
+    n = vis.sum(1)
+    if (n < 2).any():
+        i = int(np.flatnonzero(n < 2)[0])
+        raise InputError(f"pose {i}: {int(n[i])} visible joint(s); RepNet needs at least 2")
+    mean = (W * vis[..., None]).sum(1) / n[:, None]
+    centre = np.where(vis[:, root, None], W[:, root], mean)
+    Wc = np.where(vis[..., None], W - centre[:, None], 0.0)
+    cnt = 2 * n
+    mu = Wc.sum((1, 2)) / cnt
+    var = (np.where(vis[..., None], Wc - mu[:, None, None], 0.0) ** 2).sum((1, 2)) / cnt
+    scale = np.sqrt(var)
+    if (scale <= 1e-9).any():
+        i = int(np.flatnonzero(scale <= 1e-9)[0])
+        raise InputError(f"pose {i}: all visible joints at one point; nothing to lift")
+    return Wc / scale[:, None, None], centre, scale
+
+
+@dataclass
+class H36MSplit:
+    """Human3.6M poses of some subjects, h36m17, per (subject, action, camera) sequence.
+
+    ``poses_cam[i]`` ``(T, 17, 3)`` metres in camera ``cams[i]``'s frame (root not subtracted),
+    ``gt_2d[i]`` the ground-truth projection (px, with distortion), ``sh_2d[i]`` the
+    Stacked-Hourglass detections mapped to h36m17 (``Spine`` missing, :func:`monocap.skeleton.convert`).
+    """
+
+    subjects: tuple[str, ...]
+    names: list[tuple[str, str, int]]       # (subject, action, camera index)
+    poses_cam: list[np.ndarray]
+    gt_2d: list[np.ndarray]
+    sh_2d: list[np.ndarray]
+    sh_mask: list[np.ndarray]
+
+
+def h36m_split(data_dir: str | Path, subjects, actions=None) -> H36MSplit:
+    """Load ``subjects`` of the Human3.6M folder (the VideoPose3D files and cameras.h5)."""
+    from ..io.videopose3d import h36m_sequences, load_h36m_2d, load_h36m_3d, load_h36m_cameras
+    d = Path(data_dir)
+    for f in ("data_3d_h36m.npz", "data_2d_h36m_sh_pt_mpii.npz", "cameras.h5"):
+        if not (d / f).is_file():
+            raise InputError(f"{d / f}: not found; --h36m must be the folder with the VideoPose3D "
+                             f"Human3.6M files (data_3d_h36m.npz, data_2d_h36m_sh_pt_mpii.npz, cameras.h5)")
+    d3 = load_h36m_3d(d / "data_3d_h36m.npz")
+    d2, _ = load_h36m_2d(d / "data_2d_h36m_sh_pt_mpii.npz")
+    cams = load_h36m_cameras(d / "cameras.h5")
+    out = H36MSplit(tuple(subjects), [], [], [], [], [])
+    for subj, action, P32 in h36m_sequences(d3, subjects, actions):
+        for c in range(4):
+            cam = cams[subj][c]
+            out.names.append((subj, action, c))
+            out.poses_cam.append(convert(cam.to_camera(P32), "h36m32", "h36m17")[0].astype(np.float32))
+            out.gt_2d.append(convert(cam.project(P32), "h36m32", "h36m17")[0].astype(np.float32))
+            sh, m = convert(np.asarray(d2[subj][action][c], dtype=np.float64), "mpii16", "h36m17")
+            out.sh_2d.append(sh.astype(np.float32))
+            out.sh_mask.append(m.astype(np.float32))
+    return out
+
+
+@dataclass
+class TrainingSet:
+    """What :func:`monocap.repnet.train.train_repnet` takes: aligned 3D poses, normalised 2D poses
+    with visibility (unpaired), the joints never visible in the 2D, and a small paired set for the log."""
+
+    poses_3d: np.ndarray
+    keypoints_2d: np.ndarray
+    visible: np.ndarray
+    ignored_joints: tuple[str, ...]
+    validation: tuple[np.ndarray, np.ndarray, np.ndarray] | None
+    description: str
+    output_scale: float = 1.0
+
+
+def make_training_set(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.ndarray, skeleton: Skeleton, *,
+                      val_pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None, n_val: int = 2000,
+                      seed: int = 0, description: str = "") -> TrainingSet:
+    """Align the 3D poses, normalise the 2D poses, find never-visible joints, sample the log's
+    validation pairs from ``val_pairs = (2D, visibility, 3D)`` (paired data, used for logging only).
+
+    ``output_scale`` is the median of the inverse alignment scales: multiplying a template-scale
+    output by it gives a pose of the training people's median size in metres (what Protocol-I
+    MPJPE, which does not align scale, needs)."""
+    P, s = align_to_template(poses_3d, skeleton, return_scale=True)
+    P = P.astype(np.float32)
+    Wn, _, _ = normalise_2d(keypoints_2d, visible, skeleton.root)
+    vis = (np.asarray(visible) > 0).astype(np.float32)
+    ignored = tuple(skeleton.joints[j] for j in np.flatnonzero(vis.sum(0) == 0))
+    val = None
+    if val_pairs is not None and n_val > 0:
+        W2, V2, G3 = val_pairs
+        idx = np.random.default_rng(seed).choice(len(W2), size=min(n_val, len(W2)), replace=False)
+        Wv, _, _ = normalise_2d(W2[idx], V2[idx], skeleton.root)
+        val = (Wv.astype(np.float32), (V2[idx] > 0).astype(np.float32), np.asarray(G3[idx], dtype=np.float64))
+    return TrainingSet(P, Wn.astype(np.float32), vis, ignored, val, description, float(np.median(1.0 / s)))
+
+
+def h36m_training_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2d: str = "sh", *,
+                      n_val: int = 2000, seed: int = 0) -> TrainingSet:
+    """Human3.6M training data per PROTOCOLS.md: 3D poses of ``subjects`` (each frame once) and the
+    2D of all four cameras, ``input_2d`` = ``"sh"`` (Stacked-Hourglass detections) or ``"gt"``
+    (ground-truth projections).  The two are shuffled independently during training."""
+    from ..skeleton import get_skeleton
+    if input_2d not in ("sh", "gt"):
+        raise InputError(f"input_2d must be 'sh' or 'gt', got {input_2d!r}")
+    bad = set(subjects) & {"S9", "S11"}
+    if bad:
+        raise InputError(f"{', '.join(sorted(bad))} are Human3.6M test subjects (PROTOCOLS.md); train on S1, S5, S6, S7, S8")
+    sk = get_skeleton("h36m17")
+    sp = h36m_split(data_dir, subjects)
+    P3 = np.concatenate([p for p, (_, _, c) in zip(sp.poses_cam, sp.names) if c == 0])
+    if input_2d == "sh":
+        W, V = np.concatenate(sp.sh_2d), np.concatenate(sp.sh_mask)
+    else:
+        W = np.concatenate(sp.gt_2d)
+        V = np.ones(W.shape[:2], dtype=np.float32)
+    G = np.concatenate(sp.poses_cam)
+    desc = (f"Human3.6M {', '.join(subjects)}: {len(P3)} 3D poses, {len(W)} 2D poses "
+            f"({'Stacked-Hourglass detections' if input_2d == 'sh' else 'ground-truth projections'}, 4 cameras)")
+    return make_training_set(P3, W, V, sk, val_pairs=(W, V, G), n_val=n_val, seed=seed, description=desc)

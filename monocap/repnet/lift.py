@@ -1,0 +1,83 @@
+"""Inference with a trained RepNet: 2D keypoints -> 3D poses and weak-perspective cameras."""
+from __future__ import annotations
+
+import time
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..camera import camera_rotation
+from ..methods.base import InputError
+from ..skeleton import Skeleton, skeleton_from_json
+from .data import normalise_2d
+from .store import load_model
+
+__all__ = ["RepNetLifter", "default_model_path", "load_lifter"]
+
+DEFAULT_MODEL = "repnet_h36m_sh.safetensors"
+
+
+def default_model_path() -> Path:
+    """The shipped model (trained on Human3.6M S1/5/6/7/8 Stacked-Hourglass 2D; see MODEL_CARD.md)."""
+    return Path(str(resources.files("monocap") / "models" / DEFAULT_MODEL))
+
+
+class RepNetLifter:
+    """A loaded RepNet generator.  :meth:`lift` is batched, float32, gradient-free."""
+
+    def __init__(self, net, header: dict, path: str):
+        self.net, self.header, self.path = net, header, path
+        try:
+            self.skeleton: Skeleton = skeleton_from_json(header["skeleton"], source=f"{path} header")
+        except (KeyError, ValueError) as e:
+            raise InputError(f"{path}: no valid skeleton in the model header ({e})") from None
+        if self.skeleton.num_joints != net.cfg.num_joints:
+            raise InputError(f"{path}: skeleton has {self.skeleton.num_joints} joints, the network {net.cfg.num_joints}")
+        self.ignored = [self.skeleton.index(n) for n in header.get("ignored_joints", [])]
+        #: template-scale output -> metres at the training people's median size
+        self.output_scale = float(header.get("output_scale", 1.0))
+
+    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = 8192):
+        """``(T, J, 2)`` pixels (or any unit) -> ``(poses (T, J, 3), K (T, 2, 3), centre (T, 2), scale (T,))``.
+
+        ``poses`` are in the model's canonical frame, in metres at the training people's median
+        size (the model's ``output_scale``); the image camera is ``scale * K`` with translation
+        ``centre``.
+        """
+        W = np.asarray(keypoints_2d, dtype=np.float64)
+        vis = np.ones(W.shape[:2]) if visible is None else np.asarray(visible, dtype=np.float64)
+        vis = vis.copy()
+        if self.ignored:
+            vis[:, self.ignored] = 0.0
+        Wn, centre, scale = normalise_2d(W, vis, self.skeleton.root)
+        x = torch.from_numpy(Wn.astype(np.float32))
+        Xs, Ks = [], []
+        with torch.inference_mode():
+            for i in range(0, len(x), batch_size):
+                X, K = self.net(x[i:i + batch_size])
+                Xs.append(X.numpy())
+                Ks.append(K.numpy())
+        c = self.net.cfg.pose_scale / self.output_scale
+        return (np.concatenate(Xs).astype(np.float64) / c, np.concatenate(Ks).astype(np.float64) * c, centre, scale)
+
+    def poses_camera_frame(self, poses: np.ndarray, K: np.ndarray) -> np.ndarray:
+        """Rotate canonical poses into each camera's frame with the estimated rotation (Protocol I)."""
+        R = camera_rotation(K)
+        return poses @ np.swapaxes(R, -1, -2)
+
+
+_CACHE: dict[str, RepNetLifter] = {}
+
+
+def load_lifter(model: str | Path | None = None) -> RepNetLifter:
+    """Load (and cache) a RepNet model; ``None`` = the shipped one."""
+    path = Path(model) if model else default_model_path()
+    key = str(path.resolve()) if path.exists() else str(path)
+    if key not in _CACHE:
+        if model is None and not path.is_file():
+            raise InputError(f"the shipped RepNet model is missing ({path}); reinstall monocap or pass --model")
+        net, header = load_model(path)
+        _CACHE[key] = RepNetLifter(net, header, str(path))
+    return _CACHE[key]

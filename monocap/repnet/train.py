@@ -1,0 +1,287 @@
+"""RepNet training (thesis Sec. 5.7): improved Wasserstein GAN with gradient penalty (Gulrajani
+et al. 2017) on unpaired 2D and 3D poses, plus the reprojection and camera losses.
+
+Each step takes a batch of 2D poses (in the epoch's shuffled order) and, independently, a random
+batch of 3D poses; it makes ``critic_steps`` critic updates, then one generator update:
+
+* critic: ``D(fake) - D(real) + gp_weight * (||grad D(mix)|| - 1)^2``;
+* generator: ``-D(X) + w_rep L_rep(W, K X) + w_cam L_cam(K)``.
+
+An epoch is one pass over the 2D poses.  The learning rate is multiplied by ``lr_decay`` after each
+epoch in ``lr_decay_epochs``.  The loop is seeded and deterministic on one thread, checkpoints every
+``checkpoint_every`` steps (and when it stops), and can resume from the checkpoint; validation
+numbers (PA-MPJPE on a held-aside set that the caller chooses) go to the log.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+
+from ..metrics import pa_mpjpe, symmetry_error
+from ..methods.base import InputError
+from ..skeleton import Skeleton
+from .model import Critic, PoseCameraNet, RepNetConfig, camera_loss, reprojection_loss
+from .store import load_checkpoint, save_checkpoint, save_model
+
+__all__ = ["TrainConfig", "train_repnet", "joint_weights"]
+
+
+@dataclass
+class TrainConfig:
+    """Training hyper-parameters; defaults follow the author's released code where the thesis is
+    silent (Adam 1e-4, betas (0.5, 0.9), gradient penalty 10, one critic step per generator step,
+    lr / 10 after epochs 5, 10, 15, L1 losses with joint weights)."""
+
+    epochs: float = 20
+    batch_size: int = 32
+    lr: float = 1e-4
+    betas: tuple[float, float] = (0.5, 0.9)
+    lr_decay_epochs: tuple[float, ...] = (5, 10, 15)
+    lr_decay: float = 0.1
+    gp_weight: float = 10.0
+    critic_steps: int = 1
+    w_adv: float = 1.0
+    w_rep: float = 1.0
+    w_cam: float = 1.0
+    norm: str = "l1"
+    joint_weights: str = "released"
+    dropout: float = 0.2
+    seed: int = 0
+    max_minutes: float | None = None
+    val_every: int = 1000
+    checkpoint_every: int = 2000
+    threads: int | None = None
+    half: bool = True
+
+    def __post_init__(self):
+        if self.norm not in ("l1", "fro"):
+            raise ValueError(f"norm must be 'l1' or 'fro', got {self.norm!r}")
+        if self.joint_weights not in ("released", "uniform"):
+            raise ValueError(f"joint_weights must be 'released' or 'uniform', got {self.joint_weights!r}")
+        if self.batch_size < 2 or self.epochs <= 0 or self.critic_steps < 1:
+            raise ValueError(f"invalid TrainConfig {self}")
+
+
+def joint_weights(skeleton: Skeleton, kind: str) -> np.ndarray:
+    """Per-joint 2D-loss weights: ``"released"`` = 0 for the root, 0.1 for Neck/Nose and Head
+    (the released code's weights; these joints' 2D definitions differ most between datasets),
+    1 elsewhere; ``"uniform"`` = 1 everywhere but the root (always 0 after centring)."""
+    w = np.ones(skeleton.num_joints)
+    w[skeleton.root] = 0.0
+    if kind == "released":
+        for n in ("Neck/Nose", "Head"):
+            if n in skeleton.joints:
+                w[skeleton.index(n)] = 0.1
+    return w
+
+
+def _renormalise(w: torch.Tensor, vis: torch.Tensor) -> torch.Tensor:
+    """Zero the invisible joints of root-centred 2D poses and rescale to unit std of the visible
+    coordinates (what :func:`monocap.repnet.data.normalise_2d` does at test time)."""
+    w = w * vis[..., None]
+    cnt = (2 * vis.sum(1)).clamp_min(1)
+    mu = w.sum((1, 2)) / cnt
+    var = (((w - mu[:, None, None]) * vis[..., None]) ** 2).sum((1, 2)) / cnt
+    return w / var.clamp_min(1e-12).sqrt()[:, None, None]
+
+
+@dataclass
+class _Data:
+    w2d: torch.Tensor      # (M, J, 2) normalised
+    vis: torch.Tensor      # (M, J) 1 = visible
+    poses3d: torch.Tensor  # (N, J, 3) aligned
+
+
+def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.ndarray, skeleton: Skeleton,
+                 out_path: str | Path, *, model_cfg: RepNetConfig | None = None, cfg: TrainConfig | None = None,
+                 checkpoint: str | Path | None = None, resume: bool = False,
+                 validation: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                 eval_joints: np.ndarray | None = None, ignored_joints=(), info: dict | None = None,
+                 output_scale: float = 1.0,
+                 log: Callable[[str], None] = print, progress: bool = True) -> dict:
+    """Train RepNet; writes the model to ``out_path`` and returns a summary dict.
+
+    Args:
+        poses_3d: ``(N, J, 3)`` 3D training poses already aligned (:func:`~monocap.repnet.data.align_to_template`).
+        keypoints_2d, visible: ``(M, J, 2)`` normalised 2D poses (:func:`~monocap.repnet.data.normalise_2d`)
+            and ``(M, J)`` visibility; unpaired with ``poses_3d``.
+        validation: optional ``(normalised 2D, visibility, 3D ground truth)`` for the log only.
+        eval_joints: joints scored in validation (default all).
+        checkpoint: checkpoint path (default ``out_path`` + ``.ckpt``); ``resume`` continues from it.
+        output_scale: stored in the model; the lifter multiplies template-scale poses by it
+            (:attr:`monocap.repnet.data.TrainingSet.output_scale`).
+    """
+    model_cfg = model_cfg or RepNetConfig(num_joints=skeleton.num_joints)
+    cfg = cfg or TrainConfig()
+    J = skeleton.num_joints
+    if model_cfg.num_joints != J:
+        raise InputError(f"model has {model_cfg.num_joints} joints, skeleton {skeleton.name!r} {J}")
+    for name, a, last in (("poses_3d", poses_3d, 3), ("keypoints_2d", keypoints_2d, 2)):
+        if a.ndim != 3 or a.shape[1:] != (J, last) or not np.isfinite(a).all():
+            raise InputError(f"{name}: expected finite (n, {J}, {last}), got shape {a.shape}")
+    if visible.shape != keypoints_2d.shape[:2]:
+        raise InputError(f"visible: expected {keypoints_2d.shape[:2]}, got {visible.shape}")
+    if len(poses_3d) < cfg.batch_size or len(keypoints_2d) < cfg.batch_size:
+        raise InputError(f"need at least batch_size={cfg.batch_size} 2D and 3D training poses")
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    out_path = Path(out_path)
+    ckpt = Path(checkpoint) if checkpoint else out_path.with_name(out_path.name + ".ckpt")
+
+    data = _Data(torch.as_tensor(keypoints_2d, dtype=torch.float32), torch.as_tensor(visible > 0, dtype=torch.float32),
+                 torch.as_tensor(poses_3d, dtype=torch.float32) * model_cfg.pose_scale)
+    jw = torch.as_tensor(joint_weights(skeleton, cfg.joint_weights), dtype=torch.float32)
+    ign = [skeleton.index(n) for n in ignored_joints]
+    if ign:
+        data.vis[:, ign] = 0.0
+        data.w2d[:, ign] = 0.0
+    gen = PoseCameraNet(model_cfg)
+    critic = Critic(model_cfg, skeleton.C)
+    opt_g = torch.optim.Adam(gen.parameters(), lr=cfg.lr, betas=tuple(cfg.betas))
+    opt_d = torch.optim.Adam(critic.parameters(), lr=cfg.lr, betas=tuple(cfg.betas))
+    rng = torch.Generator().manual_seed(cfg.seed)
+    M, N, B = len(data.w2d), len(data.poses3d), cfg.batch_size
+    steps_per_epoch = M // B
+    total_steps = int(math.ceil(cfg.epochs * steps_per_epoch))
+    step, elapsed0, history = 0, 0.0, []
+    info = dict(info or {})
+    if resume:
+        if not ckpt.is_file():
+            raise InputError(f"--resume: no checkpoint at {ckpt}")
+        h = load_checkpoint(ckpt, gen, critic, opt_g, opt_d, rng)
+        step, elapsed0 = int(h["position"]["step"]), float(h["position"]["elapsed_s"])
+        history = h["info"].get("history", [])
+        log(f"resumed from {ckpt} at step {step} ({step / steps_per_epoch:.2f} epochs, {elapsed0 / 60:.1f} min)")
+
+    def lr_at(s: int) -> float:
+        ep = s / steps_per_epoch
+        return cfg.lr * cfg.lr_decay ** sum(ep >= e for e in cfg.lr_decay_epochs)
+
+    def set_lr(s: int) -> None:
+        for opt in (opt_g, opt_d):
+            for g in opt.param_groups:
+                g["lr"] = lr_at(s)
+
+    def validate() -> dict:
+        if validation is None:
+            return {}
+        Wv, Vv, Gv = validation
+        gen.eval()
+        with torch.inference_mode():
+            X = gen(torch.as_tensor(Wv, dtype=torch.float32) * torch.as_tensor(Vv > 0, dtype=torch.float32)[..., None])[0]
+        gen.train()
+        X = X.double().numpy() / model_cfg.pose_scale
+        ej = np.arange(J) if eval_joints is None else np.asarray(eval_joints)
+        return {"val_pa_mpjpe_mm": float(pa_mpjpe(X[:, ej], Gv[:, ej]).mean()),
+                "val_symmetry_mm": float(symmetry_error(X, skeleton).mean())}
+
+    def write_checkpoint() -> None:
+        save_checkpoint(ckpt, gen, critic, opt_g, opt_d, rng, skeleton=skeleton, ignored_joints=ignored_joints,
+                        position={"step": step, "elapsed_s": elapsed()},
+                        info={**info, "train": _cfg_dict(cfg), "history": history})
+
+    t_start = time.perf_counter()
+
+    def elapsed() -> float:
+        return elapsed0 + time.perf_counter() - t_start
+
+    bar = None
+    if progress:
+        try:
+            from tqdm import tqdm
+            bar = tqdm(total=total_steps, initial=step, unit="step", dynamic_ncols=True, mininterval=2.0)
+        except ImportError:
+            bar = None
+    acc = {"d": 0.0, "wdist": 0.0, "gp": 0.0, "rep": 0.0, "cam": 0.0, "n": 0}
+    perm_epoch, perm = -1, None
+    gen.train()
+    stopped = "finished"
+    while step < total_steps:
+        epoch = step // steps_per_epoch
+        if epoch != perm_epoch:
+            g = torch.Generator().manual_seed(cfg.seed * 100003 + epoch)
+            perm, perm_epoch = torch.randperm(M, generator=g), epoch
+        set_lr(step)
+        i = step % steps_per_epoch
+        idx = perm[i * B:(i + 1) * B]
+        w, vis = data.w2d[idx], data.vis[idx].clone()
+        if cfg.dropout > 0:
+            drop = (torch.rand(B, 1, generator=rng) < cfg.dropout) & (torch.rand(B, J, generator=rng) < 0.2)
+            drop[:, skeleton.root] = False
+            vis = vis * (~drop)
+            w = _renormalise(w, vis)
+        wts = vis * jw
+        X, K = gen(w)
+        for _ in range(cfg.critic_steps):
+            real = data.poses3d[torch.randint(0, N, (B,), generator=rng)]
+            fake = X.detach()
+            alpha = torch.rand(B, 1, 1, generator=rng)
+            mix = (alpha * real + (1 - alpha) * fake).requires_grad_(True)
+            grad = torch.autograd.grad(critic(mix).sum(), mix, create_graph=True)[0]
+            gp = ((grad.reshape(B, -1).norm(dim=1) - 1) ** 2).mean()
+            d_real, d_fake = critic(real).mean(), critic(fake).mean()
+            loss_d = d_fake - d_real + cfg.gp_weight * gp
+            opt_d.zero_grad(set_to_none=True)
+            loss_d.backward()
+            opt_d.step()
+        for p in critic.parameters():
+            p.requires_grad_(False)
+        rep = reprojection_loss(w, X, K, wts, cfg.norm).mean()
+        cam = camera_loss(K, cfg.norm).mean()
+        loss_g = -cfg.w_adv * critic(X).mean() + cfg.w_rep * rep + cfg.w_cam * cam
+        opt_g.zero_grad(set_to_none=True)
+        loss_g.backward()
+        opt_g.step()
+        for p in critic.parameters():
+            p.requires_grad_(True)
+        if not all(math.isfinite(float(v.detach())) for v in (loss_d, loss_g)):
+            raise RuntimeError(f"training diverged at step {step} (loss_d={float(loss_d)}, loss_g={float(loss_g)}); "
+                               f"lower --lr or resume from the last checkpoint")
+        acc["d"] += float(loss_d.detach()); acc["wdist"] += float((d_real - d_fake).detach())
+        acc["gp"] += float(gp.detach()); acc["rep"] += float(rep.detach()); acc["cam"] += float(cam.detach())
+        acc["n"] += 1
+        step += 1
+        if bar is not None:
+            bar.update(1)
+        timeout = cfg.max_minutes is not None and elapsed() >= cfg.max_minutes * 60
+        if step % cfg.val_every == 0 or step == total_steps or timeout:
+            n = max(acc["n"], 1)
+            rec = {"step": step, "epoch": round(step / steps_per_epoch, 3), "lr": lr_at(step - 1),
+                   "elapsed_min": round(elapsed() / 60, 2),
+                   **{k: round(acc[k] / n, 5) for k in ("d", "wdist", "gp", "rep", "cam")}, **validate()}
+            history.append(rec)
+            acc = {k: 0.0 for k in acc} | {"n": 0}
+            msg = " ".join(f"{k}={v}" for k, v in rec.items())
+            if bar is not None:
+                bar.write(msg)
+            if bar is None or log is not print:
+                log(msg)
+        if step % cfg.checkpoint_every == 0 or timeout:
+            write_checkpoint()
+        if timeout:
+            stopped = f"stopped at the time limit ({cfg.max_minutes} min)"
+            break
+    if bar is not None:
+        bar.close()
+    write_checkpoint()
+    info.update({"train": _cfg_dict(cfg), "steps": step, "epochs": round(step / steps_per_epoch, 3),
+                 "train_minutes": round(elapsed() / 60, 2), "history": history[-50:],
+                 "num_2d": M, "num_3d": N, "stopped": stopped, "torch_threads": torch.get_num_threads()})
+    save_model(out_path, gen, skeleton=skeleton, ignored_joints=ignored_joints, info=info, half=cfg.half,
+               output_scale=output_scale)
+    log(f"wrote {out_path} ({stopped}; {step} steps, {elapsed() / 60:.1f} min)")
+    return info
+
+
+def _cfg_dict(cfg: TrainConfig) -> dict:
+    d = asdict(cfg)
+    d["betas"] = list(d["betas"])
+    d["lr_decay_epochs"] = list(d["lr_decay_epochs"])
+    return d

@@ -170,7 +170,10 @@ def cmd_demo(args) -> int:
     base = float(pa_mpjpe(reconstruct_mean_depth(obs.keypoints_2d, sk, obs.confidence).poses_3d, P).mean())
     its = rec.diagnostics.get("iterations")
     rep = rec.diagnostics.get("reprojection_px") or [float("nan")]
-    print(f"{args.method} reconstruction: {dt:.3f} s ({len(P) / dt:.0f} frames/s)"
+    lift_s = rec.diagnostics.get("lift_s")     # repnet: the lifting alone, without importing torch
+    timing = (f"{dt:.3f} s, of which {dt - lift_s:.3f} s importing torch and loading the model, {lift_s:.4f} s lifting "
+              f"({len(P) / lift_s:.0f} frames/s)" if lift_s else f"{dt:.3f} s ({len(P) / dt:.0f} frames/s)")
+    print(f"{args.method} reconstruction: {timing}"
           + (f", {its} iterations" if its is not None else "") + f", reprojection error {rep[-1]:.2f} px")
     print(f"PA-MPJPE {res['pa_mpjpe_mm']:.1f} mm (baseline mean-pose depth: {base:.1f} mm), "
           f"PCK3D {res['pck3d_150mm_pct']:.1f} %, bone-length std {res['bone_length_std_mm']:.1f} mm")

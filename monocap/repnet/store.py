@@ -93,9 +93,10 @@ def load_model(path) -> tuple[PoseCameraNet, dict]:
     prefix = "gen." if header["format"].endswith("-checkpoint") else ""
     sd = {k[len(prefix):]: v.float() for k, v in tensors.items() if k.startswith(prefix)} if prefix else \
         {k: v.float() for k, v in tensors.items()}
-    net = PoseCameraNet(cfg)
+    with torch.device("meta"):            # no random initialisation: the weights come from the file
+        net = PoseCameraNet(cfg)
     try:
-        net.load_state_dict(sd, strict=True)
+        net.load_state_dict(sd, strict=True, assign=True)
     except RuntimeError as e:
         raise InputError(f"{path}: weights do not match the RepNet config ({str(e).splitlines()[0]})") from None
     net.eval()

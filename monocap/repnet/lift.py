@@ -1,7 +1,6 @@
 """Inference with a trained RepNet: 2D keypoints -> 3D poses and weak-perspective cameras."""
 from __future__ import annotations
 
-import time
 from importlib import resources
 from pathlib import Path
 

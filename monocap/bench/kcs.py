@@ -6,6 +6,15 @@ azimuth, elevation U(-10, 30) deg, azimuth drift U(-0.2, 0.2) deg/frame, person 
 Human3.6M S9/S11 Walking/Directions/Posing/Photo through their 4 real cameras (full perspective
 with distortion).  Metric: PA-MPJPE (mm, proper rotations), mean over frames per sequence, mean
 over sequences and paths per column (Human3.6M: mean over subjects, takes and cameras).
+
+Rows: monocap's KCS, the trivial baselines, and the classical prior-free NRSfM baselines of
+:mod:`monocap.methods.nrsfm` (Bregler 2000 [10], Akhter 2008/2011 [2], Dai 2012 [17]) beside the
+thesis's printed rows for [2] and [26] (Gotardo & Martinez, not reimplemented).  The condition
+``large motion`` (not in the default set) checks the baselines' own assumption: the same CMU
+sequences with a camera orbiting at ``LARGE_DRIFT_DEG`` deg/frame (>= 180 deg over every
+sequence of >= 90 frames; random start azimuth and elevation as in the protocol); it cannot be
+run through the fixed Human3.6M cameras, so those columns stay empty there.  ``--methods``
+selects rows by label substring to keep a run short.
 """
 from __future__ import annotations
 
@@ -18,6 +27,7 @@ import numpy as np
 
 from ..metrics import pa_mpjpe
 from ..methods import reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose
+from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from ..simulate import corrupt_keypoints, simulate_observations
 from ..skeleton import get_skeleton
 from .common import (cmu_jump_13_11, cmu_walk35, group_mean, h36m_test_sequences, machine_line, parallel_map,
@@ -28,6 +38,11 @@ THESIS_KCS = {"walk35": 18.94, "jump": 36.50, "h36m walk": 74.44, "h36m dir.": 8
               "h36m pose": 109.28, "h36m photo": 101.76, "h36m mean": 91.58}
 THESIS_41 = {"walk35": 11.22, "jump": 45.49, "h36m walk": 71.54, "h36m dir.": 110.36, "h36m pose": 135.87,
              "h36m photo": 124.52, "h36m mean": 110.57}
+#: Thesis Table 4.2 rows of the prior-free baselines [2] (Akhter et al.) and [26] (Gotardo & Martinez).
+THESIS_AKHTER = {"walk35": 228.68, "jump": 210.14, "h36m walk": 86.76, "h36m dir.": 130.43,
+                 "h36m pose": 121.33, "h36m photo": 145.44, "h36m mean": 120.99}
+THESIS_GOTARDO = {"walk35": 264.75, "jump": 186.70, "h36m walk": 66.70, "h36m dir.": 121.40,
+                  "h36m pose": 120.56, "h36m photo": 136.30, "h36m mean": 111.24}
 COLUMNS = ["walk35", "jump", "h36m walk", "h36m dir.", "h36m pose", "h36m photo", "h36m mean"]
 
 METHODS = {
@@ -35,13 +50,20 @@ METHODS = {
     "KCS literal Alg. 2 (no bone step)": lambda W, sk, m: reconstruct_kcs(W, sk, m, bone_step=False),
     "baseline: mean pose aligned": lambda W, sk, m: reconstruct_mean_pose(W, sk, m),
     "baseline: mean-pose depth, fitted x/y": lambda W, sk, m: reconstruct_mean_depth(W, sk, m),
+    "[10] Bregler 2000, K=3 (monocap)": lambda W, sk, m: reconstruct_bregler(W, sk, m),
+    "[2] Akhter DCT, k=T/10 (monocap)": lambda W, sk, m: reconstruct_akhter_dct(W, sk, m),
+    "[17] Dai 2012, K=3 (monocap)": lambda W, sk, m: reconstruct_dai(W, sk, m),
 }
+#: azimuth drift (deg/frame) of the "large motion" condition
+LARGE_DRIFT_DEG = 2.0
 CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(noise_pct=0.0, occlusion=0.1),
-              "noise 5%": dict(noise_pct=5.0, occlusion=0.0)}
+              "noise 5%": dict(noise_pct=5.0, occlusion=0.0),
+              "large motion": dict(noise_pct=0.0, occlusion=0.0, drift_deg_per_frame=LARGE_DRIFT_DEG)}
+DEFAULT_CONDITIONS = ("clean", "10% missing", "noise 5%")
 
 
 def _task(item):
-    seq, view, cond = item
+    seq, view, cond, methods = item
     sk = get_skeleton("h36m17")
     c = CONDITIONS[cond]
     if seq.cameras:
@@ -52,7 +74,8 @@ def _task(item):
         obs = simulate_observations(seq.poses, sk, seed=view, up_axis=seq.up_axis, **c)
         W, m = obs.keypoints_2d, obs.confidence
     out = {"group": seq.group, "name": seq.name, "view": view, "cond": cond, "frames": len(seq.poses)}
-    for label, fn in METHODS.items():
+    for label in methods:
+        fn = METHODS[label]
         t0 = time.perf_counter()
         r = fn(W, sk, m)
         dt = time.perf_counter() - t0
@@ -63,7 +86,10 @@ def _task(item):
 def run(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="monocap bench kcs", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=int, default=20, help="simulated camera paths (seeds 0..N-1) per CMU sequence")
-    ap.add_argument("--conditions", default=",".join(CONDITIONS), help="comma list of: " + ", ".join(CONDITIONS))
+    ap.add_argument("--conditions", default=",".join(DEFAULT_CONDITIONS),
+                    help="comma list of: " + ", ".join(CONDITIONS) + f" (default: {', '.join(DEFAULT_CONDITIONS)})")
+    ap.add_argument("--methods", default=None, help="comma list of substrings; only rows whose label contains "
+                    "one of them (default: all rows)")
     ap.add_argument("--no-h36m", action="store_true", help="skip the Human3.6M columns")
     ap.add_argument("--quick", action="store_true", help="3 walks, 2 paths, clean only, Human3.6M S9 walking only")
     ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
@@ -73,6 +99,12 @@ def run(argv: list[str] | None = None) -> int:
     for c in conds:
         if c not in CONDITIONS:
             ap.error(f"unknown condition {c!r}; choose from {', '.join(CONDITIONS)}")
+    methods = list(METHODS)
+    if args.methods:
+        keys = [k.strip() for k in args.methods.split(",") if k.strip()]
+        methods = [lab for lab in METHODS if any(k in lab for k in keys)]
+        if not methods:
+            ap.error(f"--methods {args.methods!r} matches no row; rows: {'; '.join(METHODS)}")
     cmd = "monocap bench kcs " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
     walks = cmu_walk35()
     jump = cmu_jump_13_11()
@@ -83,23 +115,31 @@ def run(argv: list[str] | None = None) -> int:
         h36m = [s for s in h36m if s.group == "h36m walk" and s.name.startswith("S9/")][:1]
     print(f"# monocap bench kcs\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths 0..{paths - 1} "
           f"(CMU); Human3.6M: cameras 0..3, noise/occlusion seed = camera index  \n{machine_line()}\n")
-    items = [(s, v, c) for c in conds for s in walks + jump for v in range(paths)]
-    items += [(s, v, c) for c in conds for s in h36m for v in range(4)]
+    items = [(s, v, c, methods) for c in conds for s in walks + jump for v in range(paths)]
+    # the fixed Human3.6M cameras cannot follow a simulated camera path
+    items += [(s, v, c, methods) for c in conds if "drift_deg_per_frame" not in CONDITIONS[c]
+              for s in h36m for v in range(4)]
     t0 = time.perf_counter()
     results = parallel_map(_task, items, args.workers, progress="kcs bench")
     wall = time.perf_counter() - t0
 
     for cond in conds:
         rows = []
-        for label in METHODS:
+        for label in methods:
             row = [label] + [group_mean(results, label, cond, col) for col in COLUMNS[:-1]]
             row.append(float(np.mean(row[3:7])))       # h36m mean of the four action columns (NaN if one is missing)
             rows.append(row)
         rows.append(["thesis KCS (Table 4.2)"] + [THESIS_KCS[c] for c in COLUMNS])
         rows.append(["thesis 4.1 (Table 4.2)"] + [THESIS_41[c] for c in COLUMNS])
-        print_table(f"PA-MPJPE (mm), {cond}", ["method"] + COLUMNS, rows)
+        rows.append(["thesis [2] (Table 4.2)"] + [THESIS_AKHTER[c] for c in COLUMNS])
+        rows.append(["thesis [26] (Table 4.2)"] + [THESIS_GOTARDO[c] for c in COLUMNS])
+        title = f"PA-MPJPE (mm), {cond}"
+        if "drift_deg_per_frame" in CONDITIONS[cond]:
+            title += (f" (camera orbiting at {CONDITIONS[cond]['drift_deg_per_frame']:g} deg/frame; thesis rows are "
+                      f"for little or no camera motion)")
+        print_table(title, ["method"] + COLUMNS, rows)
 
-    print_runtime(results, METHODS, wall)
+    print_runtime(results, methods, wall)
 
     if args.scaling:
         scaling()
@@ -107,13 +147,12 @@ def run(argv: list[str] | None = None) -> int:
 
 
 def scaling(frames=(100, 1000, 10000), seed: int = 0) -> None:
-    """KCS runtime against sequence length (the embedded walk tiled, one simulated camera)."""
-    from ..data import demo_walk
-    P, sk = demo_walk()
+    """KCS runtime against sequence length (the embedded walk tiled, one simulated camera); every
+    method, with memory: ``monocap bench scaling``."""
+    from .scaling import tiled_walk
     rows = []
     for T in frames:
-        reps = int(np.ceil(T / len(P)))
-        seq = np.concatenate([P if k % 2 == 0 else P[::-1] for k in range(reps)])[:T]
+        seq, sk = tiled_walk(T)
         obs = simulate_observations(seq, sk, seed=seed)
         t0 = time.perf_counter()
         r = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)

@@ -21,7 +21,10 @@ cmu/positions/train/running_1, _3, _4, _5) and jump (13_11).  Rows: periodic; no
 beta=0; "best" = the non-periodic beta of a grid (``TABLE41_BETAS``) with the lowest column mean
 (selected on the test sequences, as the thesis's "best reconstruction result achieved" row); "np
 all" = non-periodic with a basis of all motions (subject-35 walks, all cmu/positions runs and
-jumps, leave-one-trial-out), best over the same grid plus beta=0.  Bases are leave-one-trial-out
+jumps, leave-one-trial-out), best over the same grid plus beta=0.  Below them, the prior-free
+baselines of :mod:`monocap.methods.nrsfm` measured on the same sequences and paths (Bregler
+2000 = the thesis's [10]; Akhter [2] and Dai [17], which the table does not print) beside the
+thesis's [10] and [26] (Gotardo & Martinez, not reimplemented) rows.  Bases are leave-one-trial-out
 per class (walk: the other 22 subject-35 walks; run: the other 5 files of cmu/positions/*/running;
 jump: the other jumps), k = 6.  e grows with the joint count J and shrinks with the frame count f
 (``sqrt(3 J / f)`` x a per-joint error), so it is comparable with the thesis only roughly (its
@@ -40,6 +43,7 @@ import numpy as np
 from ..basis import fit_basis
 from ..geometry import procrustes_align
 from ..metrics import pa_mpjpe, thesis_error_e
+from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from ..simulate import simulate_observations
 from ..skeleton import convert, get_skeleton
@@ -213,6 +217,14 @@ THESIS_TABLE41 = {"periodic": {"walk": 0.784, "run": 0.968, "jump": None},
                   "np (beta=0)": {"walk": 0.295, "run": 0.661, "jump": 1.226},
                   "best": {"walk": 0.183, "run": 0.523, "jump": 1.090},
                   "np all": {"walk": 0.334, "run": 2.805, "jump": 1.313}}
+#: Thesis Table 4.1 rows of the prior-free methods [10] (Bregler et al.) and [26] (Gotardo & Martinez).
+THESIS_TABLE41_NRSFM = {"[10]": {"walk": 4.557, "run": 10.821, "jump": 8.531},
+                        "[26]": {"walk": 16.359, "run": 11.395, "jump": 17.139}}
+#: monocap rows beside them: (label, thesis row or None, method)
+TABLE41_NRSFM = (("[10] Bregler 2000, K=3 (monocap)", "[10]", reconstruct_bregler),
+                 ("[2] Akhter DCT (monocap)", None, reconstruct_akhter_dct),
+                 ("[17] Dai 2012, K=3 (monocap)", None, reconstruct_dai),
+                 ("[26] Gotardo & Martinez (not implemented)", "[26]", None))
 TABLE41_COLUMNS = ["walk", "run", "jump"]
 TABLE41_BETAS = (0.3, 1.0, 3.0, 10.0, 30.0)
 #: The identified subject-35 jogs of cmu/positions (cmu/README.md).
@@ -245,6 +257,9 @@ def _table41_task(item):
     for beta in (0.0,) + TABLE41_BETAS:
         out[("np", beta)] = _e_cm(reconstruct_pca(W, sk, m, basis=b_class, beta=beta).poses_3d, seq.poses)
         out[("np all", beta)] = _e_cm(reconstruct_pca(W, sk, m, basis=b_all, beta=beta).poses_3d, seq.poses)
+    for label, _, fn in TABLE41_NRSFM:
+        if fn is not None:
+            out[(label, None)] = _e_cm(fn(W, sk, m).poses_3d, seq.poses)
     return out
 
 
@@ -284,6 +299,12 @@ def table41(walks, paths: int, workers, test_walks=None) -> None:
         cells = [row]
         for g in TABLE41_COLUMNS:
             cells += [f"{ours[row][g]:.3f}", fmt(THESIS_TABLE41[row][g])]
+        rows.append(cells)
+    for label, thesis_row, fn in TABLE41_NRSFM:
+        cells = [label]
+        for g in TABLE41_COLUMNS:
+            cells += ["-" if fn is None else f"{mean(g, (label, None)):.3f}",
+                      fmt(None if thesis_row is None else THESIS_TABLE41_NRSFM[thesis_row][g])]
         rows.append(cells)
     rows.append(["beta of 'best'"] + sum([[f"{best_np[g]:g}", ""] for g in TABLE41_COLUMNS], []))
     rows.append(["beta of 'np all'"] + sum([[f"{best_all[g]:g}", ""] for g in TABLE41_COLUMNS], []))

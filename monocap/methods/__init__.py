@@ -3,6 +3,7 @@ returns a :class:`~monocap.methods.base.Reconstruction`; :data:`METHODS` maps CL
 from .base import InputError, Reconstruction, check_observations
 from .baselines import reconstruct_mean_depth, reconstruct_mean_pose
 from .kcs import reconstruct_kcs
+from .nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from .pca import reconstruct_pca, reconstruct_pca_periodic
 from .repnet import reconstruct_repnet
 
@@ -13,6 +14,9 @@ METHODS = {
     "pca": reconstruct_pca,
     "pca-periodic": reconstruct_pca_periodic,
     "repnet": reconstruct_repnet,
+    "bregler": reconstruct_bregler,
+    "akhter-dct": reconstruct_akhter_dct,
+    "dai": reconstruct_dai,
 }
 
 
@@ -27,4 +31,5 @@ reconstruct_pca_auto = _register_auto()
 
 __all__ = ["InputError", "Reconstruction", "check_observations", "reconstruct_kcs", "reconstruct_mean_pose",
            "reconstruct_mean_depth", "reconstruct_pca",
-           "reconstruct_pca_periodic", "reconstruct_pca_auto", "reconstruct_repnet", "METHODS"]
+           "reconstruct_pca_periodic", "reconstruct_pca_auto", "reconstruct_repnet", "reconstruct_bregler",
+           "reconstruct_akhter_dct", "reconstruct_dai", "METHODS"]

@@ -291,19 +291,57 @@ def cmd_classify(args) -> int:
 
 def cmd_plot(args) -> int:
     from .io.npz import load_monocap_npz
-    from .plots import plot_convergence
+    from . import plots
     d = load_monocap_npz(args.input)
-    rep = d.get("reprojection_px")
-    if rep is None or np.asarray(rep).size == 0:
-        return _fail(f"{args.input}: no 'reprojection_px'; plot the output of `monocap reconstruct`")
     problem = _output_problem(Path(args.input), Path(args.output))
     if problem:
         return _fail(problem)
     try:
-        out = plot_convergence(args.output, rep, title=f"convergence: {Path(args.input).name}")
+        if args.what == "convergence":
+            rep = d.get("reprojection_px")
+            if rep is None or np.asarray(rep).size == 0:
+                return _fail(f"{args.input}: no 'reprojection_px'; plot the output of `monocap reconstruct`")
+            out = plots.plot_convergence(args.output, rep, title=f"convergence: {Path(args.input).name}")
+            print(f"wrote {out} ({np.asarray(rep).size} steps, final reprojection error {float(np.asarray(rep)[-1]):.2f} px)")
+            return 0
+        if d["poses_3d"] is None:
+            return _fail(f"{args.input}: no 'poses_3d' to plot")
+        if args.what == "skeletons":
+            out = plots.plot_skeleton_grid(args.output, d["poses_3d"], d["skeleton"], count=args.frames,
+                                           title=Path(args.input).name)
+        elif args.what == "bones":
+            out = plots.plot_bone_lengths(args.output, d["poses_3d"], d["skeleton"], fps=d["fps"],
+                                          title=Path(args.input).name)
+        else:
+            if not args.ground_truth:
+                return _fail("plot errors: give --ground-truth GT.npz (a monocap npz with poses_3d)")
+            g = load_monocap_npz(args.ground_truth)
+            if g["poses_3d"] is None:
+                return _fail(f"{args.ground_truth}: no 'poses_3d'")
+            out = plots.plot_joint_errors(args.output, d["poses_3d"], g["poses_3d"], d["skeleton"],
+                                          title=Path(args.input).name)
     except ImportError as e:
         return _fail(str(e))
-    print(f"wrote {out} ({np.asarray(rep).size} steps, final reprojection error {float(np.asarray(rep)[-1]):.2f} px)")
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_lift(args) -> int:
+    from .pipeline import run_lift
+    refine = None if args.refine == "auto" else args.refine == "on"
+    rep = run_lift(args.input, args.output, method=args.method, model=args.model, refine=refine, focal=args.focal,
+                   fps=args.fps, render=args.render, tracking=None if args.tracking == "auto" else args.tracking == "on",
+                   progress=not args.quiet)
+    ts = rep["timings_s"]
+    parts = [f"{k[:-2]} {v:.2f} s" for k, v in ts.items() if k != "total_s"]
+    print(f"{rep['input']}: {rep['frames']} frame(s), {rep['lifted']} lifted with {rep['method']}"
+          f"{' + temporal refinement' if rep['refined'] else ''}; {', '.join(parts)}; "
+          f"{rep['frames'] / max(ts['total_s'], 1e-9):.1f} frames/s end to end")
+    if rep["failed"]:
+        shown = list(rep["failed"].items())[:5]
+        print(f"{len(rep['failed'])} frame(s) not lifted: " + "; ".join(f"{k}: {v}" for k, v in shown)
+              + (" ..." if len(rep["failed"]) > 5 else "") + " (all in report.json)")
+    print(f"outputs in {args.output}: " + ", ".join(Path(v).name for v in rep["outputs"].values()) + ", report.json")
     return 0
 
 
@@ -312,17 +350,12 @@ def _cmd_train(args) -> int:
     return cmd_train(args)
 
 
+BENCHMARKS = ("kcs", "pca", "repnet", "refine", "lsp", "video")
+
+
 def cmd_bench(args, rest) -> int:
-    if args.which == "kcs":
-        from .bench.kcs import run
-        return run(rest)
-    if args.which == "pca":
-        from .bench.pca import run
-        return run(rest)
-    if args.which == "repnet":
-        from .bench.repnet import run
-        return run(rest)
-    return _fail(f"unknown benchmark {args.which!r}")
+    import importlib
+    return importlib.import_module(f".bench.{args.which}", __package__).run(rest)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -399,15 +432,37 @@ def build_parser() -> argparse.ArgumentParser:
                    "the thesis uses one of all motions)")
 
     p = sub.add_parser("plot", help="plots (needs the `plot` extra: matplotlib)")
-    p.add_argument("what", choices=["convergence"], help="convergence: reprojection error per step (Figs. 4.12, 4.29)")
-    p.add_argument("input", help="an output .npz of `monocap reconstruct`")
+    p.add_argument("what", choices=["convergence", "skeletons", "bones", "errors"],
+                   help="convergence: reprojection error per step (Figs. 4.12, 4.29); skeletons: a grid of 3D "
+                        "poses; bones: bone lengths over time; errors: per-joint PA-MPJPE against --ground-truth")
+    p.add_argument("input", help="a monocap .npz (output of `reconstruct` or `lift`)")
     p.add_argument("-o", "--output", required=True, help="PNG file (written atomically)")
+    p.add_argument("--frames", type=int, default=8, help="skeletons: number of frames in the grid (default 8)")
+    p.add_argument("--ground-truth", help="errors: monocap .npz with the true poses_3d (same joints and frames)")
+
+    p = sub.add_parser("lift", help="image / folder of images / video / keypoint file -> 3D (npz, JSON, CSV, BVH, "
+                                    "HTML viewer, rendered video)")
+    p.add_argument("input", help="an image, a folder of images, a video, an OpenPose JSON file or folder, a COCO "
+                                 "keypoint-results JSON, or a monocap .npz of 2D keypoints")
+    p.add_argument("-o", "--output", required=True, help="output folder (created; files in it are replaced atomically)")
+    p.add_argument("--method", choices=["auto", "repnet", "kcs", "pca", "pca-periodic", "mean-pose"], default="auto",
+                   help="auto = repnet per frame, refined over the sequence when there are >= 3 frames")
+    p.add_argument("--refine", choices=["auto", "on", "off"], default="auto",
+                   help="temporal refinement of per-frame RepNet (monocap.refine); auto = on for sequences")
+    p.add_argument("--model", help="repnet: model file (default: the shipped model)")
+    p.add_argument("--focal", type=float, help="focal length in px for the root depth (default: the larger image side)")
+    p.add_argument("--fps", type=float, help="frame rate (default: the video's, else 30)")
+    p.add_argument("--render", choices=["auto", "mp4", "gif", "none"], default="auto",
+                   help="side-by-side render (needs OpenCV): mp4 for sequences, png for one image")
+    p.add_argument("--tracking", choices=["auto", "on", "off"], default="auto",
+                   help="detector tracking between frames (auto: on for videos and folders, off for one image)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
     from .repnet.cli import add_train_parser
     add_train_parser(sub)
 
     p = sub.add_parser("bench", help="reproduce thesis tables (needs ../shared/data)")
-    p.add_argument("which", choices=["kcs", "pca", "repnet"])
+    p.add_argument("which", choices=BENCHMARKS)
     return ap
 
 
@@ -421,7 +476,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     handlers = {"reconstruct": cmd_reconstruct, "evaluate": cmd_evaluate, "demo": cmd_demo,
                 "skeletons": cmd_skeletons, "basis": cmd_basis, "classify": cmd_classify,
-                "plot": cmd_plot, "train": _cmd_train}
+                "plot": cmd_plot, "train": _cmd_train, "lift": cmd_lift}
     try:
         return handlers[args.command](args)
     except BrokenPipeError:            # e.g. `monocap skeletons -v | head`

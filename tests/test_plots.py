@@ -1,6 +1,7 @@
 """Plots (optional extra `plot`): files are written and the CLI makes the convergence plot."""
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 pytest.importorskip("matplotlib")
@@ -37,3 +38,21 @@ def test_cli_convergence_plot(tmp_path, capsys):
     # an input without reprojection errors is refused with one line
     assert main(["plot", "convergence", str(inp), "-o", str(tmp_path / "x.png")]) == 2
     assert "reprojection_px" in capsys.readouterr().err
+
+
+def test_cli_skeleton_bone_and_error_plots(tmp_path, capsys):
+    P, sk = demo_walk()
+    rng = np.random.default_rng(0)
+    save_monocap_npz(tmp_path / "gt.npz", poses_3d=P, skeleton=sk, fps=30)
+    save_monocap_npz(tmp_path / "pred.npz", poses_3d=P + rng.normal(0, 0.02, P.shape), skeleton=sk, fps=30)
+    for what in ("skeletons", "bones"):
+        assert main(["plot", what, str(tmp_path / "pred.npz"), "-o", str(tmp_path / f"{what}.png")]) == 0
+        assert (tmp_path / f"{what}.png").read_bytes().startswith(PNG)
+    assert main(["plot", "errors", str(tmp_path / "pred.npz"), "-o", str(tmp_path / "e.png")]) == 2
+    assert "--ground-truth" in capsys.readouterr().err
+    assert main(["plot", "errors", str(tmp_path / "pred.npz"), "--ground-truth", str(tmp_path / "gt.npz"),
+                 "-o", str(tmp_path / "e.png")]) == 0
+    assert (tmp_path / "e.png").read_bytes().startswith(PNG)
+    with pytest.raises(ValueError, match="differ"):
+        from monocap.plots import plot_joint_errors
+        plot_joint_errors(tmp_path / "x.png", P[:5], P[:6], sk)

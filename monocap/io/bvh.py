@@ -28,7 +28,7 @@ import numpy as np
 from monocap.io.motion import CMU_UNIT_M, Motion, _rotation_product
 from monocap.skeleton import Skeleton, _lr_by_name, get_skeleton
 
-__all__ = ["read_bvh"]
+__all__ = ["read_bvh", "write_bvh"]
 
 _CHANNELS = {f"{a}{kind}": (a.lower(), kind) for a in "XYZ" for kind in ("position", "rotation")}
 _LINE_BREAK = re.compile(r"\r\n|\r|\n")
@@ -300,3 +300,73 @@ def read_bvh(path: str | Path, *, include_end_sites: bool = True, scale: float |
     skeleton = _skeleton_for(tuple(names[j] for j in keep), parents, path.stem, rest)
     poses = _forward_kinematics(nodes, values)[:, keep] * scale
     return Motion(poses, skeleton, fps, where)
+
+
+# ====================================================================== writer
+def _bvh_name(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_]", "_", name)
+
+
+def write_bvh(path: str | Path, fit, fps: float, *, unit: str = "cm", end_site_fraction: float = 0.25) -> Path:
+    """Write a :class:`monocap.kinematics.KinematicFit` as BVH, atomically.
+
+    Every joint gets ``Zrotation Xrotation Yrotation`` channels (``R = Rz @ Rx @ Ry``, the CMU
+    order), the root also ``X/Y/Zposition`` (the root motion); a leaf joint ends in an ``End Site``
+    that continues its bone by ``end_site_fraction`` of its length.  Lengths in ``unit``
+    (``cm``, ``m`` or ``mm``); read it back with ``read_bvh(path, scale=0.01)`` for cm.
+    Joint names have non-alphanumeric characters replaced by ``_`` ("Neck/Nose" -> "Neck_Nose").
+    """
+    from scipy.spatial.transform import Rotation
+
+    from .atomic import atomic_write
+    k = {"cm": 100.0, "m": 1.0, "mm": 1000.0}.get(unit)
+    if k is None:
+        raise ValueError(f"write_bvh: unit must be 'cm', 'm' or 'mm', got {unit!r}")
+    if not (np.isfinite(fps) and fps > 0):
+        raise ValueError(f"write_bvh: fps must be positive, got {fps!r}")
+    sk = fit.skeleton
+    parents = sk.parents
+    children = [[c for c in range(sk.num_joints) if parents[c] == j] for j in range(sk.num_joints)]
+    lines = ["HIERARCHY"]
+
+    def emit(j: int, depth: int) -> None:
+        ind = "  " * depth
+        kind = "ROOT" if parents[j] < 0 else "JOINT"
+        off = np.zeros(3) if parents[j] < 0 else fit.offsets[j] * k
+        lines.append(f"{ind}{kind} {_bvh_name(sk.joints[j])}")
+        lines.append(f"{ind}{{")
+        lines.append(f"{ind}  OFFSET {off[0]:.6f} {off[1]:.6f} {off[2]:.6f}")
+        pos = "Xposition Yposition Zposition " if parents[j] < 0 else ""
+        lines.append(f"{ind}  CHANNELS {6 if parents[j] < 0 else 3} {pos}Zrotation Xrotation Yrotation")
+        for c in children[j]:
+            emit(c, depth + 1)
+        if not children[j]:
+            e = fit.offsets[j] * k * end_site_fraction
+            if not np.linalg.norm(e) > 0:
+                e = np.array([0.0, 1.0, 0.0])
+            lines.append(f"{ind}  End Site")
+            lines.append(f"{ind}  {{")
+            lines.append(f"{ind}    OFFSET {e[0]:.6f} {e[1]:.6f} {e[2]:.6f}")
+            lines.append(f"{ind}  }}")
+        lines.append(f"{ind}}}")
+
+    order: list[int] = []
+
+    def visit(j: int) -> None:       # the file's channel order = depth-first hierarchy order
+        order.append(j)
+        for c in children[j]:
+            visit(c)
+    emit(sk.root, 0)
+    visit(sk.root)
+    T = len(fit.root)
+    lines += ["MOTION", f"Frames: {T}", f"Frame Time: {1.0 / fps:.8f}"]
+    cols = []
+    for j in order:
+        eul = Rotation.from_matrix(fit.local_rot[:, j]).as_euler("ZXY", degrees=True)
+        if parents[j] < 0:
+            cols.append(fit.root * k)
+        cols.append(eul)
+    M = np.concatenate(cols, axis=1)
+    lines += [" ".join(f"{v:.6f}" for v in row) for row in M]
+    text = "\n".join(lines) + "\n"
+    return atomic_write(Path(path), lambda fh: fh.write(text), text=True)

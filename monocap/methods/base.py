@@ -72,11 +72,12 @@ class Reconstruction:
 
 
 def check_observations(keypoints_2d, skeleton: Skeleton, confidence=None, *, min_frames: int = 2,
-                       name: str = "keypoints_2d") -> tuple[np.ndarray, np.ndarray]:
+                       name: str = "keypoints_2d", allow_unobserved: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Validate ``(T, J, 2)`` keypoints and ``(T, J)`` confidence against ``skeleton``.
 
     Non-finite coordinates are an error unless their confidence is 0 (then they are treated as
-    missing and zeroed).  Returns float64 ``(W, mask)`` with ``mask`` in [0, 1].
+    missing and zeroed).  A joint missing in every frame is an error unless ``allow_unobserved``
+    (methods that take the joint from a prior, e.g. a network's output, can do without it).  Returns float64 ``(W, mask)`` with ``mask`` in [0, 1].
     """
     W = np.asarray(keypoints_2d, dtype=np.float64)
     J = skeleton.num_joints
@@ -103,7 +104,7 @@ def check_observations(keypoints_2d, skeleton: Skeleton, confidence=None, *, min
     W = np.where(m[..., None] > 0, W, 0.0)
     W = np.nan_to_num(W)
     never = np.flatnonzero((m > 0).sum(0) == 0)
-    if never.size:
+    if never.size and not allow_unobserved:
         raise InputError(f"{name}: joint(s) {', '.join(repr(skeleton.joints[j]) for j in never)} missing in every "
                          f"frame; use a skeleton without them or provide observations")
     few = np.flatnonzero((m > 0).sum(1) < 2)

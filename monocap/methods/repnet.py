@@ -33,7 +33,7 @@ def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, mod
         from ..repnet.lift import load_lifter
     except ImportError as e:
         raise InputError(f"--method repnet needs PyTorch ({e}); pip install torch==2.13.0") from None
-    W, m = check_observations(keypoints_2d, skeleton, confidence, min_frames=1)
+    W, m = check_observations(keypoints_2d, skeleton, confidence, min_frames=1, allow_unobserved=True)
     lifter = load_lifter(model)
     msk = lifter.skeleton
     if skeleton.joints != msk.joints:

@@ -1,0 +1,97 @@
+"""Offline 2D keypoint detection with MediaPipe BlazePose "full" (the ``detect`` extra).
+
+``pip install 'monocap[detect]'`` installs ``mediapipe==0.10.14``, the last release whose wheel
+carries the BlazePose *full* landmark model (``pose_landmark_full.tflite``) and the person
+detector; nothing is downloaded at run time.  Only ``model_complexity=1`` (full) is used: the
+lite and heavy models are not in the wheel and would be downloaded.
+
+Landmarks come out in BlazePose's 33-point order (:data:`monocap.io.keypoints.BLAZEPOSE33_NAMES`),
+in pixels, with BlazePose's *visibility* (probability the landmark is visible, in [0, 1]) as
+confidence.  :func:`blazepose_to_coco17` picks the 17 COCO joints; landmarks with visibility below
+``min_confidence`` become missing (confidence 0), which the lifting methods treat as unobserved.
+"""
+from __future__ import annotations
+
+import os
+from importlib import util as _importlib_util
+from pathlib import Path
+
+import numpy as np
+
+from .io.keypoints import BLAZEPOSE33_NAMES, to_coco17
+from .methods.base import InputError
+
+__all__ = ["BlazePoseDetector", "blazepose_to_coco17", "detector_available"]
+
+
+def detector_available() -> bool:
+    """True when mediapipe (the ``detect`` extra) is installed."""
+    return _importlib_util.find_spec("mediapipe") is not None
+
+
+def blazepose_to_coco17(landmarks: np.ndarray, visibility: np.ndarray, min_confidence: float = 0.2):
+    """``(..., 33, 2)`` px + ``(..., 33)`` visibility -> coco17 ``(..., 17, 2)``, ``(..., 17)``."""
+    P, C = to_coco17(landmarks, visibility, BLAZEPOSE33_NAMES)
+    C = np.where(C >= min_confidence, C, 0.0)
+    return np.where(C[..., None] > 0, P, 0.0), C
+
+
+class BlazePoseDetector:
+    """One person per image, BlazePose full.
+
+    Args:
+        tracking: video mode: landmarks of the previous frame seed the next one (faster, steadier);
+            False runs the person detector on every image (unrelated photos).
+        min_detection_confidence, min_tracking_confidence: MediaPipe's thresholds.
+
+    Calling it on an ``(H, W, 3)`` uint8 RGB image returns ``(landmarks (33, 2) px, visibility (33,))``
+    or ``None`` when no person is found.
+    """
+
+    def __init__(self, tracking: bool = True, min_detection_confidence: float = 0.5,
+                 min_tracking_confidence: float = 0.5):
+        if not detector_available():
+            raise InputError("2D detection needs MediaPipe: pip install 'monocap[detect]' "
+                             "(or give a keypoint file: OpenPose / COCO JSON, monocap .npz)")
+        os.environ.setdefault("GLOG_minloglevel", "2")      # MediaPipe's C++ start-up chatter
+        import warnings
+        warnings.filterwarnings("ignore", message=r"SymbolDatabase\.GetPrototype", category=UserWarning)
+        from mediapipe.python.solutions import pose as mp_pose
+        model = Path(mp_pose.__file__).parents[2] / "modules" / "pose_landmark" / "pose_landmark_full.tflite"
+        if not model.is_file():
+            raise InputError(f"this mediapipe ({_mp_version()}) has no BlazePose full model in its wheel ({model}); "
+                             f"pip install mediapipe==0.10.14")
+        self._pose = mp_pose.Pose(static_image_mode=not tracking, model_complexity=1, smooth_landmarks=tracking,
+                                  enable_segmentation=False, min_detection_confidence=min_detection_confidence,
+                                  min_tracking_confidence=min_tracking_confidence)
+        self.tracking = tracking
+
+    def __call__(self, image: np.ndarray):
+        img = np.ascontiguousarray(image)
+        if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
+            raise InputError(f"detector: expected an (H, W, 3) uint8 RGB image, got {img.shape} {img.dtype}")
+        res = self._pose.process(img)
+        if res.pose_landmarks is None:
+            return None
+        h, w = img.shape[:2]
+        lm = res.pose_landmarks.landmark
+        P = np.array([[p.x * w, p.y * h] for p in lm], dtype=np.float64)
+        V = np.array([p.visibility for p in lm], dtype=np.float64)
+        return P, np.clip(V, 0.0, 1.0)
+
+    def close(self) -> None:
+        self._pose.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _mp_version() -> str:
+    try:
+        import mediapipe
+        return mediapipe.__version__
+    except Exception:   # pragma: no cover - only for the message
+        return "unknown version"

@@ -1,0 +1,148 @@
+"""Joint rotations of a constant-length skeleton fitted to 3D joint positions (for BVH export).
+
+Convention (as :mod:`monocap.io.bvh`): column vectors; a joint's global rotation ``G_j`` turns the
+rest offsets of its children, ``p_c = p_j + G_j o_c``; local rotation ``R_j = G_parent^T G_j``.
+
+The fit, per frame, parents before children:
+
+1. bone lengths ``L`` = the median over frames of each bone's length (one skeleton for the whole
+   sequence); rest offsets ``o_c`` = the skeleton's rest pose directions (Y up) times ``L``;
+2. a joint with one child: the smallest rotation taking the bone's direction under the parent's
+   rotation, ``G_parent o_c``, to the observed direction (no twist is invented);
+   a joint with several children (pelvis, thorax): the rotation that best maps all child offsets
+   onto the observed bone directions (Kabsch on unit vectors, :func:`monocap.geometry.procrustes_align`,
+   each child weighted by the size of its subtree, so the spine is followed more closely than a hip),
+   i.e. a rigid pelvis / shoulder girdle whose shape (the child directions in the joint's frame) is
+   the sequence's own, by generalised Procrustes;
+3. positions by forward kinematics from the observed root position.
+
+The fitted positions keep every bone length constant and every single-child bone direction
+exact; the girdles become rigid (their deviation is reported as ``fit_error_mm``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .geometry import procrustes_align
+from .skeleton import Skeleton
+
+__all__ = ["KinematicFit", "fit_kinematics", "forward_kinematics", "rotation_between"]
+
+
+@dataclass
+class KinematicFit:
+    """``offsets (J, 3)`` rest offsets from the parent (root: zero), ``lengths (J,)``, ``root (T, 3)``,
+    ``global_rot``/``local_rot`` ``(T, J, 3, 3)``, ``positions (T, J, 3)`` (forward kinematics),
+    ``fit_error_mm (T, J)`` = distance of the fitted joints to the input ones."""
+
+    skeleton: Skeleton
+    offsets: np.ndarray
+    lengths: np.ndarray
+    root: np.ndarray
+    global_rot: np.ndarray
+    local_rot: np.ndarray
+    positions: np.ndarray
+    fit_error_mm: np.ndarray
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Smallest rotations ``(..., 3, 3)`` turning unit vectors ``a`` into ``b`` ``(..., 3)``."""
+    a = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-12)
+    b = b / np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), 1e-12)
+    v = np.cross(a, b)
+    c = (a * b).sum(-1)
+    # antiparallel: rotate by pi about any axis orthogonal to a
+    anti = c < -1 + 1e-9
+    if anti.any():
+        alt = np.cross(a, np.array([1.0, 0.0, 0.0]))
+        alt = np.where((np.linalg.norm(alt, axis=-1) < 1e-6)[..., None], np.cross(a, np.array([0.0, 1.0, 0.0])), alt)
+        alt = alt / np.linalg.norm(alt, axis=-1, keepdims=True)
+    Vx = np.zeros(a.shape[:-1] + (3, 3))
+    Vx[..., 0, 1], Vx[..., 0, 2], Vx[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    Vx[..., 1, 0], Vx[..., 2, 0], Vx[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    k = 1.0 / np.maximum(1.0 + c, 1e-12)
+    R = np.eye(3) + Vx + (Vx @ Vx) * k[..., None, None]
+    if anti.any():
+        Rpi = 2 * alt[..., :, None] * alt[..., None, :] - np.eye(3)
+        R = np.where(anti[..., None, None], Rpi, R)
+    return R
+
+
+def forward_kinematics(skeleton: Skeleton, offsets: np.ndarray, root: np.ndarray, global_rot: np.ndarray) -> np.ndarray:
+    """Positions ``(T, J, 3)`` from rest ``offsets (J, 3)``, ``root (T, 3)`` and global rotations."""
+    T, J = len(root), skeleton.num_joints
+    P = np.zeros((T, J, 3))
+    for j in range(J):
+        p = skeleton.parents[j]
+        P[:, j] = root if p < 0 else P[:, p] + global_rot[:, p] @ offsets[j]
+    return P
+
+
+def fit_kinematics(poses: np.ndarray, skeleton: Skeleton, rest_pose: np.ndarray | None = None) -> KinematicFit:
+    """Fit a constant-length skeleton with joint rotations to ``poses (T, J, 3)`` (see module doc).
+
+    ``rest_pose`` ``(J, 3)`` (default the skeleton's, else the first frame) gives the bone
+    directions of the zero-rotation pose.
+    """
+    P = np.asarray(poses, dtype=np.float64)
+    J = skeleton.num_joints
+    if P.ndim != 3 or P.shape[1:] != (J, 3) or not np.isfinite(P).all():
+        raise ValueError(f"fit_kinematics: poses must be finite (T, {J}, 3) for {skeleton.name!r}, got {P.shape}")
+    parents = skeleton.parents
+    if any(p >= j for j, p in enumerate(parents)):
+        raise ValueError(f"fit_kinematics: skeleton {skeleton.name!r} must list parents before children")
+    rest = skeleton.rest_pose if rest_pose is None else np.asarray(rest_pose, dtype=np.float64)
+    if rest is None:
+        rest = P[0]
+    T = len(P)
+    lengths = np.zeros(J)
+    offsets = np.zeros((J, 3))
+    children = [[c for c in range(J) if parents[c] == j] for j in range(J)]
+    for c in range(J):
+        p = parents[c]
+        if p < 0:
+            continue
+        lengths[c] = float(np.median(np.linalg.norm(P[:, c] - P[:, p], axis=-1)))
+        d = rest[c] - rest[p]
+        n = np.linalg.norm(d)
+        offsets[c] = d / n * lengths[c] if n > 1e-9 else np.array([0.0, lengths[c], 0.0])
+    size = np.ones(J)                                       # joints in each subtree
+    for c in range(J - 1, 0, -1):
+        if parents[c] >= 0:
+            size[parents[c]] += size[c]
+    G = np.broadcast_to(np.eye(3), (T, J, 3, 3)).copy()
+    for j in range(J):
+        p = parents[j]
+        Gp = np.broadcast_to(np.eye(3), (T, 3, 3)) if p < 0 else G[:, p]
+        ch = [c for c in children[j] if lengths[c] > 0]
+        if not ch:
+            G[:, j] = Gp
+            continue
+        obs = P[:, ch] - P[:, j:j + 1]                      # (T, k, 3)
+        if len(ch) == 1:
+            G[:, j] = rotation_between(np.einsum("tab,b->ta", Gp, offsets[ch[0]]), obs[:, 0]) @ Gp
+            continue
+        dst = obs / np.maximum(np.linalg.norm(obs, axis=-1, keepdims=True), 1e-12)
+        w = np.array([size[c] for c in ch], dtype=np.float64)
+        src = offsets[ch] / lengths[ch, None]
+        for _ in range(3):
+            # the girdle's own shape: re-estimate the child directions in the joint's frame
+            # (generalised Procrustes), starting from the rest pose's
+            _, (_, R, _) = procrustes_align(np.broadcast_to(src, dst.shape), dst, weights=w, scale=False,
+                                            translate=False, return_transform=True)
+            src = np.einsum("tba,tkb->ka", R, dst)
+            src /= np.maximum(np.linalg.norm(src, axis=-1, keepdims=True), 1e-12)
+        _, (_, R, _) = procrustes_align(np.broadcast_to(src, dst.shape), dst, weights=w, scale=False,
+                                        translate=False, return_transform=True)
+        offsets[ch] = src * lengths[ch, None]
+        G[:, j] = R
+    local = np.empty_like(G)
+    for j in range(J):
+        p = parents[j]
+        local[:, j] = G[:, j] if p < 0 else np.swapaxes(G[:, p], -1, -2) @ G[:, j]
+    root = P[:, skeleton.root].copy()
+    pos = forward_kinematics(skeleton, offsets, root, G)
+    err = np.linalg.norm(pos - P, axis=-1) * 1000.0
+    return KinematicFit(skeleton, offsets, lengths, root, G, local, pos, err)

@@ -1,0 +1,171 @@
+"""Temporal refinement of per-frame lifts (RepNet) with the Chapter 4 sequence constraints.
+
+Beyond the thesis: Sec. 5.8.1 notes that the sequence methods of Chapter 4 are smoother and more
+robust to outliers than a single-frame network.  This module takes the network's per-frame poses
+and cameras as the starting point and refines the whole sequence at once.
+
+Camera frame (Sec. 3.2 weak perspective with the rotation folded into the pose): a pose ``Xc_t``
+``(J, 3)`` root-relative in camera coordinates projects as ``s_t * Xc_t[:, :2] + c_t``.  Minimised
+over all ``Xc_t``, ``s_t``, ``c_t`` and the sequence's bone lengths ``L`` (a full-sequence
+L-BFGS (scipy) with torch gradients; residuals in metres, i.e. pixels divided by the mean scale):
+
+* reprojection: ``sum_tj m_tj ||s_t Xc_tj[:2] + c_t - W_tj||^2 / s^2`` (the data term of Eq. 4.47);
+* bone-length constancy ``w_bone * sum_tb (|b_tb| - L_b)^2`` -- Prop. 1 / the KCS ``diag(Psi)``
+  constancy that the nuclear norm of Sec. 4.2 relaxes, and the bone-length variance regulariser
+  of Eq. 4.21;
+* smooth motion ``w_accel * sum ||Xc_{t+1} - 2 Xc_t + Xc_{t-1}||^2`` (Sec. 4.1.3's smoothness);
+* smooth cameras ``w_camera * sum ((log s)'' ^2 + ||c''||^2 / s^2)``;
+* a pull towards the network's pose ``w_prior * sum ||Xc_t - Xc_t^net||^2``, which keeps the depth
+  the network chose where the 2D does not decide it.
+
+The weights were chosen on Human3.6M S1 (Walking, Directions; never S9/S11): with the
+reprojection term at full weight, refining *worsened* PA-MPJPE (71.9 -> 74.8 mm): pulling the
+poses onto the noisy Stacked-Hourglass 2D undoes what the network learned about plausible poses
+from the same 2D.  The defaults therefore keep only a weak tie to the 2D (``w_data = 0.03``) and
+let the network's poses, bone-length constancy and smoothness decide (71.9 -> 68.7 mm, acceleration
+error 58.5 -> 15.3 mm/frame^2 on that set).
+
+Before the optimisation a two-state Viterbi pass per sequence picks, for every frame, the network's
+pose or its depth mirror (``z -> -z``, which reprojects identically and which the KCS critic cannot
+tell apart, Psi being reflection-invariant) so that consecutive frames agree; an isolated mirrored
+frame is flipped back, a consistently mirrored stretch is kept (nothing in the 2D says otherwise).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import camera_rotation, camera_scale
+from .methods.base import InputError, Reconstruction, check_observations
+from .skeleton import Skeleton
+
+__all__ = ["RefineConfig", "refine_sequence", "mirror_viterbi"]
+
+
+@dataclass
+class RefineConfig:
+    """Weights of :func:`refine_sequence` (chosen on Human3.6M training subjects, see docs/bench_refine.md)."""
+
+    w_data: float = 0.03
+    w_bone: float = 10.0
+    w_accel: float = 3.0
+    w_camera: float = 1.0
+    w_prior: float = 1.0
+    mirror: bool = True
+    mirror_cost: float = 0.02      # m^2: price of flipping a frame the network did not flip
+    iterations: int = 200
+
+
+def mirror_viterbi(Xc: np.ndarray, flip_cost: float = 0.02) -> np.ndarray:
+    """Per frame: keep (False) or depth-mirror (True) the root-relative camera-frame pose ``(T, J, 3)``
+    so that consecutive poses are close; each flip costs ``flip_cost`` (m^2, summed over joints)."""
+    T = len(Xc)
+    M = Xc * np.array([1.0, 1.0, -1.0])
+    states = np.stack([Xc, M], 1)                               # (T, 2, J, 3)
+    # transition cost between state a at t-1 and b at t
+    d = ((states[1:, None] - states[:-1, :, None]) ** 2).sum((-1, -2))   # (T-1, 2[a], 2[b])
+    unary = np.array([0.0, flip_cost])
+    cost = unary.copy()
+    back = np.zeros((T, 2), dtype=np.int64)
+    for t in range(1, T):
+        tot = cost[:, None] + d[t - 1]
+        back[t] = tot.argmin(0)
+        cost = tot.min(0) + unary
+    path = np.zeros(T, dtype=np.int64)
+    path[-1] = int(cost.argmin())
+    for t in range(T - 1, 0, -1):
+        path[t - 1] = back[t, path[t]]
+    return path.astype(bool)
+
+
+def _second_diff(x):
+    return x[2:] - 2 * x[1:-1] + x[:-2]
+
+
+def refine_sequence(keypoints_2d, skeleton: Skeleton, initial: Reconstruction, confidence=None,
+                    config: RefineConfig | None = None) -> Reconstruction:
+    """Refine per-frame poses and cameras ``initial`` of one sequence ``(T, J, 2)`` (see module doc).
+
+    Returns a :class:`Reconstruction` whose ``poses_3d`` are root-relative camera-frame poses and
+    whose ``cameras`` are ``s_t [I_2 | 0]``, so ``reprojection()`` is the refined projection.
+    """
+    import torch
+    cfg = config or RefineConfig()
+    t0 = time.perf_counter()
+    W, m = check_observations(keypoints_2d, skeleton, confidence, min_frames=1, allow_unobserved=True)
+    if initial.skeleton.joints != skeleton.joints or initial.poses_3d.shape[:2] != W.shape[:2]:
+        raise InputError(f"refine: initial reconstruction has {initial.poses_3d.shape[:2]} frames x joints on "
+                         f"{initial.skeleton.name!r}, the 2D {W.shape[:2]} on {skeleton.name!r}")
+    R = camera_rotation(initial.cameras)
+    s0 = camera_scale(initial.cameras)
+    Xc0 = initial.poses_3d @ np.swapaxes(R, -1, -2)
+    Xc0 = Xc0 - Xc0[:, skeleton.root:skeleton.root + 1]
+    flips = mirror_viterbi(Xc0, cfg.mirror_cost) if cfg.mirror and len(Xc0) > 1 else np.zeros(len(Xc0), bool)
+    Xc0 = np.where(flips[:, None, None], Xc0 * np.array([1.0, 1.0, -1.0]), Xc0)
+    c0 = np.asarray(initial.translations, dtype=np.float64)
+    T = len(W)
+    if T < 3 or cfg.iterations <= 0:
+        return Reconstruction(Xc0, s0[:, None, None] * np.eye(2, 3), c0, skeleton,
+                              {"method": "refined", "mirrored_frames": int(flips.sum()), "refine_s": 0.0})
+
+    dt = torch.float64
+    s_mean = float(np.median(s0))
+    Wt, mt = torch.tensor(W, dtype=dt), torch.tensor(m, dtype=dt)
+    X0t = torch.tensor(Xc0, dtype=dt)
+    parents = [p for p in skeleton.parents]
+    child = torch.tensor([j for j, p in enumerate(parents) if p >= 0])
+    par = torch.tensor([p for p in parents if p >= 0])
+    L0 = torch.linalg.norm(X0t[:, child] - X0t[:, par], dim=-1).median(0).values
+    n_obs = float(max(m.sum(), 1.0))
+    J = skeleton.num_joints
+    sizes = [T * J * 3, T, T * 2, len(child)]
+
+    def unpack(v):
+        X, logs, c, L = torch.split(v, sizes)
+        return X.reshape(T, J, 3), logs, c.reshape(T, 2), L
+
+    def energy(v):
+        X, logs, c, L = unpack(v)
+        s = torch.exp(logs)
+        Xr = X - X[:, skeleton.root:skeleton.root + 1]
+        proj = s[:, None, None] * Xr[..., :2] + c[:, None]
+        e_rep = (mt * ((proj - Wt) ** 2).sum(-1)).sum() / (s_mean ** 2)
+        blen = torch.sqrt(((Xr[:, child] - Xr[:, par]) ** 2).sum(-1) + 1e-12)
+        e_bone = ((blen - L) ** 2).sum()
+        e_acc = (_second_diff(Xr) ** 2).sum()
+        e_cam = (_second_diff(logs) ** 2).sum() + (_second_diff(c) ** 2).sum() / s_mean ** 2
+        e_pri = ((Xr - X0t) ** 2).sum()
+        return (cfg.w_data * e_rep + cfg.w_bone * e_bone + cfg.w_accel * e_acc + cfg.w_camera * e_cam
+                + cfg.w_prior * e_pri) / n_obs
+
+    def fun(x):
+        v = torch.from_numpy(x).requires_grad_(True)
+        e = energy(v)
+        (g,) = torch.autograd.grad(e, v)
+        return float(e.detach()), g.numpy().copy()
+
+    # scipy's L-BFGS with torch gradients (torch.optim would import torch._dynamo: seconds per process)
+    from scipy.optimize import minimize
+    x0 = torch.cat([X0t.reshape(-1), torch.tensor(np.log(s0), dtype=dt), torch.tensor(c0, dtype=dt).reshape(-1),
+                    L0]).numpy()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)        # tiny tensors: threads only add overhead (and fight other work)
+    try:
+        e_start = fun(x0)[0]
+        opt = minimize(fun, x0, jac=True, method="L-BFGS-B",
+                       options={"maxiter": cfg.iterations, "maxcor": 20, "ftol": 1e-12, "gtol": 1e-9})
+    finally:
+        torch.set_num_threads(threads)
+    e_end = float(opt.fun)
+    Xv, logv, cv, _ = unpack(torch.from_numpy(opt.x))
+    Xr = (Xv - Xv[:, skeleton.root:skeleton.root + 1]).numpy()
+    s = torch.exp(logv).numpy()
+    cc = cv.numpy().copy()
+    K = s[:, None, None] * np.eye(2, 3)
+    rec = Reconstruction(Xr, K, cc, skeleton, {"method": "refined", "mirrored_frames": int(flips.sum()),
+                                               "energy": [e_start, e_end], "refine_s": time.perf_counter() - t0})
+    err = np.linalg.norm(rec.reprojection() - W, axis=-1)
+    rec.diagnostics["reprojection_px"] = [float((err * (m > 0)).sum() / max((m > 0).sum(), 1))]
+    return rec

@@ -329,7 +329,9 @@ def cmd_plot(args) -> int:
 def cmd_lift(args) -> int:
     from .pipeline import run_lift
     refine = None if args.refine == "auto" else args.refine == "on"
-    rep = run_lift(args.input, args.output, method=args.method, model=args.model, refine=refine, focal=args.focal,
+    opts = {"basis": args.basis} if args.basis else {}
+    rep = run_lift(args.input, args.output, method=args.method, model=args.model, method_options=opts,
+                   refine=refine, focal=args.focal,
                    fps=args.fps, render=args.render, tracking=None if args.tracking == "auto" else args.tracking == "on",
                    progress=not args.quiet)
     ts = rep["timings_s"]
@@ -350,7 +352,7 @@ def _cmd_train(args) -> int:
     return cmd_train(args)
 
 
-BENCHMARKS = ("kcs", "pca", "repnet", "refine", "lsp", "video")
+BENCHMARKS = ("kcs", "pca", "repnet", "refine", "lsp", "video", "crossdataset", "scaling", "all")
 
 
 def cmd_bench(args, rest) -> int:
@@ -450,6 +452,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--refine", choices=["auto", "on", "off"], default="auto",
                    help="temporal refinement of per-frame RepNet (monocap.refine); auto = on for sequences")
     p.add_argument("--model", help="repnet: model file (default: the shipped model)")
+    p.add_argument("--basis", help="pca, pca-periodic: pose basis (walk, run, jump or a file from `monocap basis fit`)")
     p.add_argument("--focal", type=float, help="focal length in px for the root depth (default: the larger image side)")
     p.add_argument("--fps", type=float, help="frame rate (default: the video's, else 30)")
     p.add_argument("--render", choices=["auto", "mp4", "gif", "none"], default="auto",

@@ -141,7 +141,7 @@ def read_input_keypoints(path: Path) -> Keypoints2D:
 
 
 def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine: bool | None = None,
-                   refine_config=None) -> LiftResult:
+                   refine_config=None, method_options: dict | None = None) -> LiftResult:
     """Lift one person's 2D keypoints (any built-in skeleton with a map to h36m17) to h36m17 3D."""
     from .methods import METHODS
     sk = get_skeleton("h36m17")
@@ -172,9 +172,16 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     timings = {}
     t0 = time.perf_counter()
     Wg, mg = W[good], m[good]
-    kwargs = {"model": model} if method == "repnet" and model else {}
-    if method != "repnet" and good.sum() < 2:
-        raise InputError(f"--method {method} needs a sequence (at least 2 frames with a person); use repnet")
+    kwargs = dict(method_options or {})
+    if method == "repnet" and model:
+        kwargs["model"] = model
+    if method != "repnet":
+        if good.sum() < 2:
+            raise InputError(f"--method {method} needs a sequence (at least 2 frames with a person); use repnet")
+        never = [sk.joints[j] for j in np.flatnonzero((mg > 0).sum(0) == 0)]
+        if never:
+            raise InputError(f"--method {method} needs every h36m17 joint seen in some frame; never seen: "
+                             f"{', '.join(never)}. --method repnet (the default) lifts frames with missing joints")
     rec: Reconstruction = METHODS[method](Wg, sk, mg, **kwargs)
     timings["lift_s"] = time.perf_counter() - t0
     if rec.skeleton.joints != sk.joints:
@@ -250,7 +257,8 @@ def _write_csv(path, res: LiftResult, world, names):
     atomic_write(path, lambda fh: fh.write(buf.getvalue()), text=True)
 
 
-def run_lift(input_path, outdir, *, method: str = "auto", model=None, refine: bool | None = None,
+def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_options: dict | None = None,
+             refine: bool | None = None,
              focal: float | None = None, fps: float | None = None, render: str = "auto", tracking=None,
              progress: bool = True, log=print) -> dict:
     """The whole ``monocap lift`` (see module doc).  Returns the report dict (also in report.json)."""
@@ -290,7 +298,7 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, refine: bo
         frames_for_render = src
     fps = float(fps or src_fps or 30.0)
     T = kp.num_frames
-    res = lift_keypoints(kp, method, model=model, refine=refine)
+    res = lift_keypoints(kp, method, model=model, refine=refine, method_options=method_options)
     timings.update(res.timings)
     t0 = time.perf_counter()
     cam = res.filled_poses()

@@ -102,7 +102,7 @@ def plot_bone_lengths(path: str | Path, poses, skeleton, *, fps: float | None = 
     t = np.arange(len(P)) / fps if fps else np.arange(len(P))
     names = [skeleton.joints[j] for j, p in enumerate(skeleton.parents) if p >= 0]
     for b in range(L.shape[1]):
-        ax.plot(t, L[:, b], lw=1, label=f"{names[b]} ({np.nanstd(L[:, b]):.1f})")
+        ax.plot(t, L[:, b], lw=1, marker="o" if len(P) < 3 else None, label=f"{names[b]} ({np.nanstd(L[:, b]):.1f})")
     ax.set(title=title or "bone lengths", xlabel="s" if fps else "frame", ylabel="length (mm)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=6, ncol=2, title="bone (std, mm)", title_fontsize=7, loc="upper right")

@@ -7,7 +7,7 @@ and cameras as the starting point and refines the whole sequence at once.
 Camera frame (Sec. 3.2 weak perspective with the rotation folded into the pose): a pose ``Xc_t``
 ``(J, 3)`` root-relative in camera coordinates projects as ``s_t * Xc_t[:, :2] + c_t``.  Minimised
 over all ``Xc_t``, ``s_t``, ``c_t`` and the sequence's bone lengths ``L`` (a full-sequence
-L-BFGS (scipy) with torch gradients; residuals in metres, i.e. pixels divided by the mean scale):
+L-BFGS (scipy) with the gradient in closed form; residuals in metres, i.e. pixels divided by the mean scale):
 
 * reprojection: ``sum_tj m_tj ||s_t Xc_tj[:2] + c_t - W_tj||^2 / s^2`` (the data term of Eq. 4.47);
 * bone-length constancy ``w_bone * sum_tb (|b_tb| - L_b)^2`` -- Prop. 1 / the KCS ``diag(Psi)``
@@ -84,6 +84,73 @@ def _second_diff(x):
     return x[2:] - 2 * x[1:-1] + x[:-2]
 
 
+def _second_diff_adjoint(a, n):
+    """The transpose of :func:`_second_diff` applied to ``a`` (``n - 2`` rows) -> ``n`` rows."""
+    g = np.zeros((n,) + a.shape[1:])
+    g[:-2] += a
+    g[1:-1] -= 2 * a
+    g[2:] += a
+    return g
+
+
+class _Energy:
+    """The refinement energy (module doc) and its gradient in closed form, over the packed vector
+    ``[X (T*J*3), log s (T), c (T*2), L (bones)]``; callable as ``e, grad = energy(x)``."""
+
+    def __init__(self, W, m, X0, child, par, root, s_mean, cfg):
+        self.W, self.m, self.X0, self.child, self.par, self.root = W, m, X0, child, par, root
+        self.k_rep = cfg.w_data / s_mean ** 2
+        self.s_mean, self.cfg = s_mean, cfg
+        self.T, self.J = X0.shape[:2]
+        self.norm = 1.0 / float(max(m.sum(), 1.0))
+        self.C = np.zeros((len(child), self.J))         # bones x joints incidence: v_b = X_child - X_parent
+        self.C[np.arange(len(child)), child] = 1.0
+        self.C[np.arange(len(child)), par] = -1.0
+
+    def unpack(self, x):
+        T, J = self.T, self.J
+        a, b, c = T * J * 3, T * J * 3 + T, T * J * 3 + 3 * T
+        return x[:a].reshape(T, J, 3), x[a:b], x[b:c].reshape(T, 2), x[c:]
+
+    def __call__(self, x):
+        cfg, T = self.cfg, self.T
+        X, logs, c, L = self.unpack(x)
+        Xr = X - X[:, self.root:self.root + 1]
+        s = np.exp(logs)
+        gXr = np.zeros_like(Xr)
+        # reprojection (Eq. 4.47's data term), px^2 / mean scale^2
+        r = s[:, None, None] * Xr[..., :2] + c[:, None] - self.W
+        mr = self.m[..., None] * r
+        e = self.k_rep * float((mr * r).sum())
+        gXr[..., :2] += 2 * self.k_rep * mr * s[:, None, None]
+        g_logs = 2 * self.k_rep * (mr * Xr[..., :2]).sum((1, 2)) * s
+        g_c = 2 * self.k_rep * mr.sum(1)
+        # bone-length constancy
+        v = self.C @ Xr
+        blen = np.sqrt((v ** 2).sum(-1) + 1e-12)
+        d = blen - L
+        e += cfg.w_bone * float((d ** 2).sum())
+        gv = 2 * cfg.w_bone * (d / blen)[..., None] * v
+        gXr += self.C.T @ gv
+        g_L = -2 * cfg.w_bone * d.sum(0)
+        # smooth motion and cameras
+        A = _second_diff(Xr)
+        e += cfg.w_accel * float((A ** 2).sum())
+        gXr += 2 * cfg.w_accel * _second_diff_adjoint(A, T)
+        As, Ac = _second_diff(logs), _second_diff(c)
+        e += cfg.w_camera * (float((As ** 2).sum()) + float((Ac ** 2).sum()) / self.s_mean ** 2)
+        g_logs += 2 * cfg.w_camera * _second_diff_adjoint(As, T)
+        g_c += 2 * cfg.w_camera * _second_diff_adjoint(Ac, T) / self.s_mean ** 2
+        # stay near the network's poses
+        D = Xr - self.X0
+        e += cfg.w_prior * float((D ** 2).sum())
+        gXr += 2 * cfg.w_prior * D
+        gX = gXr.copy()
+        gX[:, self.root] -= gXr.sum(1)          # Xr = X - X[root]
+        grad = np.concatenate([gX.reshape(-1), g_logs, g_c.reshape(-1), g_L])
+        return e * self.norm, grad * self.norm
+
+
 def refine_sequence(keypoints_2d, skeleton: Skeleton, initial: Reconstruction, confidence=None,
                     config: RefineConfig | None = None) -> Reconstruction:
     """Refine per-frame poses and cameras ``initial`` of one sequence ``(T, J, 2)`` (see module doc).
@@ -91,7 +158,6 @@ def refine_sequence(keypoints_2d, skeleton: Skeleton, initial: Reconstruction, c
     Returns a :class:`Reconstruction` whose ``poses_3d`` are root-relative camera-frame poses and
     whose ``cameras`` are ``s_t [I_2 | 0]``, so ``reprojection()`` is the refined projection.
     """
-    import torch
     cfg = config or RefineConfig()
     t0 = time.perf_counter()
     W, m = check_observations(keypoints_2d, skeleton, confidence, min_frames=1, allow_unobserved=True)
@@ -110,59 +176,20 @@ def refine_sequence(keypoints_2d, skeleton: Skeleton, initial: Reconstruction, c
         return Reconstruction(Xc0, s0[:, None, None] * np.eye(2, 3), c0, skeleton,
                               {"method": "refined", "mirrored_frames": int(flips.sum()), "refine_s": 0.0})
 
-    dt = torch.float64
     s_mean = float(np.median(s0))
-    Wt, mt = torch.tensor(W, dtype=dt), torch.tensor(m, dtype=dt)
-    X0t = torch.tensor(Xc0, dtype=dt)
-    parents = [p for p in skeleton.parents]
-    child = torch.tensor([j for j, p in enumerate(parents) if p >= 0])
-    par = torch.tensor([p for p in parents if p >= 0])
-    L0 = torch.linalg.norm(X0t[:, child] - X0t[:, par], dim=-1).median(0).values
-    n_obs = float(max(m.sum(), 1.0))
-    J = skeleton.num_joints
-    sizes = [T * J * 3, T, T * 2, len(child)]
-
-    def unpack(v):
-        X, logs, c, L = torch.split(v, sizes)
-        return X.reshape(T, J, 3), logs, c.reshape(T, 2), L
-
-    def energy(v):
-        X, logs, c, L = unpack(v)
-        s = torch.exp(logs)
-        Xr = X - X[:, skeleton.root:skeleton.root + 1]
-        proj = s[:, None, None] * Xr[..., :2] + c[:, None]
-        e_rep = (mt * ((proj - Wt) ** 2).sum(-1)).sum() / (s_mean ** 2)
-        blen = torch.sqrt(((Xr[:, child] - Xr[:, par]) ** 2).sum(-1) + 1e-12)
-        e_bone = ((blen - L) ** 2).sum()
-        e_acc = (_second_diff(Xr) ** 2).sum()
-        e_cam = (_second_diff(logs) ** 2).sum() + (_second_diff(c) ** 2).sum() / s_mean ** 2
-        e_pri = ((Xr - X0t) ** 2).sum()
-        return (cfg.w_data * e_rep + cfg.w_bone * e_bone + cfg.w_accel * e_acc + cfg.w_camera * e_cam
-                + cfg.w_prior * e_pri) / n_obs
-
-    def fun(x):
-        v = torch.from_numpy(x).requires_grad_(True)
-        e = energy(v)
-        (g,) = torch.autograd.grad(e, v)
-        return float(e.detach()), g.numpy().copy()
-
-    # scipy's L-BFGS with torch gradients (torch.optim would import torch._dynamo: seconds per process)
+    child = np.array([j for j, p in enumerate(skeleton.parents) if p >= 0])
+    par = np.array([p for p in skeleton.parents if p >= 0])
+    L0 = np.median(np.linalg.norm(Xc0[:, child] - Xc0[:, par], axis=-1), axis=0)
+    energy_grad = _Energy(W, m, Xc0, child, par, skeleton.root, s_mean, cfg)
     from scipy.optimize import minimize
-    x0 = torch.cat([X0t.reshape(-1), torch.tensor(np.log(s0), dtype=dt), torch.tensor(c0, dtype=dt).reshape(-1),
-                    L0]).numpy()
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)        # tiny tensors: threads only add overhead (and fight other work)
-    try:
-        e_start = fun(x0)[0]
-        opt = minimize(fun, x0, jac=True, method="L-BFGS-B",
-                       options={"maxiter": cfg.iterations, "maxcor": 20, "ftol": 1e-12, "gtol": 1e-9})
-    finally:
-        torch.set_num_threads(threads)
+    x0 = np.concatenate([Xc0.reshape(-1), np.log(s0), c0.reshape(-1), L0])
+    e_start = energy_grad(x0)[0]
+    opt = minimize(energy_grad, x0, jac=True, method="L-BFGS-B",
+                   options={"maxiter": cfg.iterations, "maxcor": 20, "ftol": 1e-12, "gtol": 1e-9})
     e_end = float(opt.fun)
-    Xv, logv, cv, _ = unpack(torch.from_numpy(opt.x))
-    Xr = (Xv - Xv[:, skeleton.root:skeleton.root + 1]).numpy()
-    s = torch.exp(logv).numpy()
-    cc = cv.numpy().copy()
+    X, logs, cc, _ = energy_grad.unpack(opt.x)
+    Xr = X - X[:, skeleton.root:skeleton.root + 1]
+    s = np.exp(logs)
     K = s[:, None, None] * np.eye(2, 3)
     rec = Reconstruction(Xr, K, cc, skeleton, {"method": "refined", "mirrored_frames": int(flips.sum()),
                                                "energy": [e_start, e_end], "refine_s": time.perf_counter() - t0})

@@ -26,7 +26,7 @@ except ImportError:
 needs_detect = pytest.mark.skipif(not HAVE_MP or cv2 is None, reason="needs the detect extra (mediapipe)")
 
 
-def _openpose_walk(folder: Path, T: int = 30):
+def _openpose_walk(folder: Path, T: int = 30, head: bool = False):
     from monocap.data import demo_walk
     from monocap.simulate import simulate_observations
     from monocap.skeleton import COCO17_NAMES
@@ -37,10 +37,27 @@ def _openpose_walk(folder: Path, T: int = 30):
                 left_knee="LKnee", right_knee="RKnee", left_ankle="LFoot", right_ankle="RFoot")
     W = np.stack([obs.keypoints_2d[:, sk.index(name.get(n, "Head"))] for n in COCO17_NAMES], 1)
     C = np.ones(W.shape[:2])
-    C[:, 1:5] = 0.0          # no eyes / ears: the head is unobserved, as for many detectors
+    if not head:
+        C[:, 1:5] = 0.0      # no eyes / ears: the head is unobserved
     C[7] = 0.0               # a frame where the detector found nobody
     write_openpose(folder, W, C)
-    return W, C
+    return P[:T], sk
+
+
+def test_lift_with_a_sequence_method(tmp_path, capsys):
+    from monocap.metrics import pa_mpjpe
+    _openpose_walk(tmp_path / "nohead")
+    assert main(["lift", str(tmp_path / "nohead"), "-o", str(tmp_path / "o1"), "--method", "kcs", "-q"]) == 2
+    assert "never seen: Head" in capsys.readouterr().err
+    gt, sk = _openpose_walk(tmp_path / "op", head=True)
+    assert main(["lift", str(tmp_path / "op"), "-o", str(tmp_path / "o2"), "--method", "kcs", "-q",
+                 "--render", "none"]) == 0
+    d = load_monocap_npz(tmp_path / "o2" / "op.npz")
+    ok = d["lifted"]
+    assert ok.sum() == 29
+    # KCS from 2D with the coco17 head approximations: far better than nothing, not mocap-exact
+    err = pa_mpjpe(d["poses_3d"][ok], gt[ok]).mean()
+    assert err < 80, err
 
 
 def test_lift_openpose_folder_end_to_end(tmp_path, capsys):

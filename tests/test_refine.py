@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-pytest.importorskip("torch")
+pytest.importorskip("torch")   # the per-frame RepNet input
 
 from monocap.data import demo_walk  # noqa: E402
 from monocap.methods import Reconstruction, reconstruct_repnet  # noqa: E402
@@ -44,3 +44,22 @@ def test_refine_rejects_mismatched_initial():
     from monocap.methods import InputError
     with pytest.raises(InputError, match="initial reconstruction"):
         refine_sequence(obs.keypoints_2d, sk, bad, obs.confidence, RefineConfig(iterations=5))
+
+
+def test_energy_gradient_matches_finite_differences():
+    from scipy.optimize import approx_fprime
+
+    from monocap.refine import _Energy
+    P, sk = demo_walk()
+    P = P[:12] - P[:12, :1]
+    rng = np.random.default_rng(0)
+    W = rng.normal(size=(12, 17, 2)) * 50 + 300
+    m = (rng.random((12, 17)) > 0.2).astype(float)
+    child = np.array([j for j, p in enumerate(sk.parents) if p >= 0])
+    par = np.array([p for p in sk.parents if p >= 0])
+    E = _Energy(W, m, P, child, par, 0, 150.0, RefineConfig(w_data=1.0))
+    x = np.concatenate([(P + rng.normal(0, .05, P.shape)).reshape(-1), np.log(rng.uniform(100, 200, 12)),
+                        rng.normal(300, 20, 24), rng.uniform(.1, .4, 16)])
+    g = E(x)[1]
+    gn = approx_fprime(x, lambda v: E(v)[0], 1e-6)
+    assert np.abs(g - gn).max() < 1e-4 * np.abs(gn).max()

@@ -19,7 +19,7 @@ from ..geometry import procrustes_align
 from ..methods.base import InputError
 from ..skeleton import Skeleton, convert
 
-__all__ = ["ALIGN_JOINTS", "align_to_template", "normalise_2d", "H36MSplit", "h36m_split"]
+__all__ = ["ALIGN_JOINTS", "H36MSplit", "align_to_template", "check_train_subjects", "h36m_split", "normalise_2d"]
 
 #: Joints whose Procrustes fit removes a 3D pose's rotation and scale (Sec. 5.6).
 ALIGN_JOINTS = ("LShoulder", "RShoulder", "LHip", "RHip")
@@ -76,6 +76,13 @@ def normalise_2d(keypoints: np.ndarray, mask: np.ndarray, root: int) -> tuple[np
         i = int(np.flatnonzero(scale <= 1e-9)[0])
         raise InputError(f"pose {i}: all visible joints at one point; nothing to lift")
     return Wc / scale[:, None, None], centre, scale
+
+
+def check_train_subjects(subjects) -> None:
+    """InputError if ``subjects`` include a Human3.6M test subject (S9, S11; PROTOCOLS.md)."""
+    bad = set(subjects) & {"S9", "S11"}
+    if bad:
+        raise InputError(f"{', '.join(sorted(bad))} are Human3.6M test subjects (PROTOCOLS.md); train on S1, S5, S6, S7, S8")
 
 
 @dataclass
@@ -164,9 +171,7 @@ def h36m_training_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2
     from ..skeleton import get_skeleton
     if input_2d not in ("sh", "gt"):
         raise InputError(f"input_2d must be 'sh' or 'gt', got {input_2d!r}")
-    bad = set(subjects) & {"S9", "S11"}
-    if bad:
-        raise InputError(f"{', '.join(sorted(bad))} are Human3.6M test subjects (PROTOCOLS.md); train on S1, S5, S6, S7, S8")
+    check_train_subjects(subjects)
     sk = get_skeleton("h36m17")
     sp = h36m_split(data_dir, subjects)
     P3 = np.concatenate([p for p, (_, _, c) in zip(sp.poses_cam, sp.names) if c == 0])

@@ -11,9 +11,9 @@ from ..camera import camera_rotation
 from ..methods.base import InputError
 from ..skeleton import Skeleton, skeleton_from_json
 from .data import normalise_2d
-from .store import load_model
+from .store import FORMAT, load_model, read_header
 
-__all__ = ["RepNetLifter", "default_model_path", "load_lifter"]
+__all__ = ["Lifter", "RepNetLifter", "default_model_path", "load_lifter"]
 
 DEFAULT_MODEL = "repnet_h36m_sh.safetensors"
 
@@ -23,18 +23,59 @@ def default_model_path() -> Path:
     return Path(str(resources.files("monocap") / "models" / DEFAULT_MODEL))
 
 
-class RepNetLifter:
-    """A loaded RepNet generator.  :meth:`lift` is batched, float32, gradient-free."""
+class Lifter:
+    """What every monocap 2D->3D lifter file shares: the skeleton and ignored joints from the header,
+    the Sec. 5.6 input normalisation, batched gradient-free inference.  Subclasses set
+    :meth:`lift`; :class:`RepNetLifter` here, :class:`monocap.repnet.supervised.SupervisedLifter`."""
 
-    def __init__(self, net, header: dict, path: str):
+    def __init__(self, net, header: dict, path: str, num_joints: int):
         self.net, self.header, self.path = net, header, path
         try:
             self.skeleton: Skeleton = skeleton_from_json(header["skeleton"], source=f"{path} header")
         except (KeyError, ValueError) as e:
             raise InputError(f"{path}: no valid skeleton in the model header ({e})") from None
-        if self.skeleton.num_joints != net.cfg.num_joints:
-            raise InputError(f"{path}: skeleton has {self.skeleton.num_joints} joints, the network {net.cfg.num_joints}")
+        if self.skeleton.num_joints != num_joints:
+            raise InputError(f"{path}: skeleton has {self.skeleton.num_joints} joints, the network {num_joints}")
         self.ignored = [self.skeleton.index(n) for n in header.get("ignored_joints", [])]
+
+    def normalise(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None):
+        """The network input: ``(normalised (T, J, 2), centre (T, 2), scale (T,))``, the model's
+        ignored joints set missing (:func:`monocap.repnet.data.normalise_2d`)."""
+        W = np.asarray(keypoints_2d, dtype=np.float64)
+        vis = np.ones(W.shape[:2]) if visible is None else np.asarray(visible, dtype=np.float64)
+        vis = vis.copy()
+        if self.ignored:
+            vis[:, self.ignored] = 0.0
+        return normalise_2d(W, vis, self.skeleton.root)
+
+    def forward(self, Wn: np.ndarray, batch_size: int = 8192) -> list[np.ndarray]:
+        """The network's outputs on normalised input ``(T, J, 2)``, each concatenated over batches."""
+        x = torch.from_numpy(np.asarray(Wn, dtype=np.float32))
+        outs: list[list[np.ndarray]] = []
+        with torch.inference_mode():
+            for i in range(0, len(x), batch_size):
+                y = self.net(x[i:i + batch_size])
+                y = y if isinstance(y, tuple) else (y,)
+                if not outs:
+                    outs = [[] for _ in y]
+                for o, t in zip(outs, y):
+                    o.append(t.numpy())
+        return [np.concatenate(o).astype(np.float64) for o in outs]
+
+    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = 8192):
+        raise NotImplementedError
+
+    def poses_camera_frame(self, poses: np.ndarray, K: np.ndarray) -> np.ndarray:
+        """Rotate canonical poses into each camera's frame with the estimated rotation (Protocol I)."""
+        R = camera_rotation(K)
+        return poses @ np.swapaxes(R, -1, -2)
+
+
+class RepNetLifter(Lifter):
+    """A loaded RepNet generator.  :meth:`lift` is batched, float32, gradient-free."""
+
+    def __init__(self, net, header: dict, path: str):
+        super().__init__(net, header, path, net.cfg.num_joints)
         #: template-scale output -> metres at the training people's median size
         self.output_scale = float(header.get("output_scale", 1.0))
 
@@ -45,38 +86,31 @@ class RepNetLifter:
         size (the model's ``output_scale``); the image camera is ``scale * K`` with translation
         ``centre``.
         """
-        W = np.asarray(keypoints_2d, dtype=np.float64)
-        vis = np.ones(W.shape[:2]) if visible is None else np.asarray(visible, dtype=np.float64)
-        vis = vis.copy()
-        if self.ignored:
-            vis[:, self.ignored] = 0.0
-        Wn, centre, scale = normalise_2d(W, vis, self.skeleton.root)
-        x = torch.from_numpy(Wn.astype(np.float32))
-        Xs, Ks = [], []
-        with torch.inference_mode():
-            for i in range(0, len(x), batch_size):
-                X, K = self.net(x[i:i + batch_size])
-                Xs.append(X.numpy())
-                Ks.append(K.numpy())
+        Wn, centre, scale = self.normalise(keypoints_2d, visible)
+        X, K = self.forward(Wn, batch_size)
         c = self.net.cfg.pose_scale / self.output_scale
-        return (np.concatenate(Xs).astype(np.float64) / c, np.concatenate(Ks).astype(np.float64) * c, centre, scale)
-
-    def poses_camera_frame(self, poses: np.ndarray, K: np.ndarray) -> np.ndarray:
-        """Rotate canonical poses into each camera's frame with the estimated rotation (Protocol I)."""
-        R = camera_rotation(K)
-        return poses @ np.swapaxes(R, -1, -2)
+        return X / c, K * c, centre, scale
 
 
-_CACHE: dict[str, RepNetLifter] = {}
+_CACHE: dict[str, Lifter] = {}
 
 
-def load_lifter(model: str | Path | None = None) -> RepNetLifter:
-    """Load (and cache) a RepNet model; ``None`` = the shipped one."""
+def load_lifter(model: str | Path | None = None) -> Lifter:
+    """Load (and cache) a lifter model file; ``None`` = the shipped RepNet.
+
+    A RepNet file gives a :class:`RepNetLifter`, a supervised-baseline file
+    (:mod:`monocap.repnet.supervised`) a ``SupervisedLifter``; both have the same :meth:`~Lifter.lift`.
+    """
     path = Path(model) if model else default_model_path()
     key = str(path.resolve()) if path.exists() else str(path)
     if key not in _CACHE:
         if model is None and not path.is_file():
             raise InputError(f"the shipped RepNet model is missing ({path}); reinstall monocap or pass --model")
-        net, header = load_model(path)
-        _CACHE[key] = RepNetLifter(net, header, str(path))
+        from . import supervised
+        fmt = read_header(path, (FORMAT, supervised.FORMAT), kind="RepNet")["format"]
+        if fmt.startswith(supervised.FORMAT):
+            _CACHE[key] = supervised.load_supervised_lifter(path)
+        else:
+            net, header = load_model(path)
+            _CACHE[key] = RepNetLifter(net, header, str(path))
     return _CACHE[key]

@@ -44,8 +44,11 @@ def _atomic_save(tensors: dict, header: dict, path: str | os.PathLike) -> None:
             tmp.unlink()
 
 
-def read_header(path: str | os.PathLike) -> dict:
-    """The JSON header of a monocap RepNet file, checked; InputError for anything else."""
+def read_header(path: str | os.PathLike, formats: tuple[str, ...] = (FORMAT,), *, kind: str = "RepNet",
+                version: int = VERSION) -> dict:
+    """The JSON header of a monocap model file whose format is one of ``formats`` (or the same
+    with ``-checkpoint``), checked; InputError for anything else.  The defaults read RepNet files;
+    :mod:`monocap.repnet.supervised` passes its own format, ``kind`` and ``version``."""
     from safetensors import safe_open
     where = str(path)
     if not Path(path).is_file():
@@ -54,15 +57,16 @@ def read_header(path: str | os.PathLike) -> dict:
         with safe_open(where, framework="pt") as f:
             meta = f.metadata() or {}
     except Exception as e:  # safetensors raises its own error types for a non-safetensors file
-        raise InputError(f"{where}: not a monocap RepNet model (not a safetensors file: {e})".splitlines()[0]) from None
+        raise InputError(f"{where}: not a monocap {kind} model (not a safetensors file: {e})".splitlines()[0]) from None
     try:
         header = json.loads(meta["monocap"])
     except (KeyError, ValueError):
-        raise InputError(f"{where}: a safetensors file, but not a monocap RepNet model (no monocap header)") from None
-    if header.get("format") not in (FORMAT, FORMAT + "-checkpoint"):
-        raise InputError(f"{where}: format {header.get('format')!r}, expected {FORMAT!r}")
-    if header.get("version") != VERSION:
-        raise InputError(f"{where}: RepNet file version {header.get('version')!r}; this monocap reads version {VERSION}")
+        raise InputError(f"{where}: a safetensors file, but not a monocap {kind} model (no monocap header)") from None
+    if not isinstance(header, dict) or header.get("format") not in formats + tuple(f + "-checkpoint" for f in formats):
+        got = header.get("format") if isinstance(header, dict) else None
+        raise InputError(f"{where}: format {got!r}, expected {' or '.join(repr(f) for f in formats)}")
+    if header.get("version") != version:
+        raise InputError(f"{where}: {kind} file version {header.get('version')!r}; this monocap reads version {version}")
     return header
 
 

@@ -4,6 +4,7 @@ detect 2D (BlazePose, :mod:`monocap.detect`) or read it (OpenPose / COCO JSON, m
 -> coco17 -> h36m17 (:func:`monocap.skeleton.convert`) -> lift (RepNet per frame, refined over the
 sequence by :mod:`monocap.refine`; or KCS / PCA NRSfM) -> outputs in OUTDIR:
 
+* ``<stem>_2d.npz`` the detected coco17 2D (written before lifting; ``monocap lift`` takes it again);
 * ``<stem>.npz``   monocap npz: h36m17 2D + confidence, ``poses_3d`` root-relative (metres, Y up,
   camera-aligned: x right, y up, z towards the camera), ``root_trajectory`` (T, 3), the raw
   coco17 detections, cameras, per-frame status;
@@ -16,7 +17,8 @@ sequence by :mod:`monocap.refine`; or KCS / PCA NRSfM) -> outputs in OUTDIR:
 
 A frame where nothing could be read or no person was found is reported and skipped; its 3D is
 interpolated from its neighbours for the BVH / viewer / render (status ``interpolated``) and left
-empty (NaN / null) in the npz / JSON / CSV positions.  A long run never stops on one bad frame.
+empty (NaN / null) in the JSON / CSV positions (``lifted`` marks them in the npz).  A long run
+never stops on one bad frame; Ctrl-C during detection lifts and writes the frames detected so far.
 
 Root motion: a weak-perspective camera gives the person's image position ``c_t`` and scale ``s_t``
 (px per metre); with a focal length ``f`` (px; default the larger image side, a ~53 degree field
@@ -77,13 +79,30 @@ def _interpolate(X: np.ndarray) -> np.ndarray:
     return flat.reshape(X.shape)
 
 
+def _detect_one(det, fr):
+    """coco17 points, confidence, the 33 raw landmarks and an error message (or None) of one frame."""
+    from .detect import blazepose_to_coco17
+    p, c, r33 = np.zeros((17, 2)), np.zeros(17), np.full((33, 3), np.nan)
+    if fr.image is None:
+        return p, c, r33, fr.error or "unreadable"
+    try:
+        out = det(fr.image)
+    except Exception as e:        # a detector failure on one frame must not stop the run
+        return p, c, r33, f"detector error: {e}"
+    if out is None:
+        return p, c, r33, "no person detected"
+    r33 = np.concatenate([out[0], out[1][:, None]], 1)
+    p, c = blazepose_to_coco17(out[0], out[1])
+    return p, c, r33, None if (c > 0).sum() >= 2 else "fewer than 2 confident joints"
+
+
 def detect_frames(source, tracking: bool | None = None, progress: bool = True) -> tuple[Keypoints2D, float]:
     """BlazePose on every frame of a :class:`monocap.io.media.FrameSource`.
 
     Returns coco17 :class:`Keypoints2D` (failed frames have confidence 0 and a reason in ``failed``;
     ``raw`` = the 33 BlazePose landmarks) and the detection time in seconds.
     """
-    from .detect import BlazePoseDetector, blazepose_to_coco17
+    from .detect import BlazePoseDetector
     tracking = source.kind != "image" if tracking is None else tracking
     P, C, names, failed, raw33 = [], [], [], {}, []
     try:
@@ -92,36 +111,30 @@ def detect_frames(source, tracking: bool | None = None, progress: bool = True) -
     except ImportError:     # pragma: no cover - tqdm is a dependency
         bar = None
     t0 = time.perf_counter()
+    interrupted = None
     with BlazePoseDetector(tracking=tracking) as det:
-        for fr in source:
-            names.append(fr.name)
-            p, c = np.zeros((17, 2)), np.zeros(17)
-            r33 = np.full((33, 3), np.nan)
-            if fr.image is None:
-                failed[fr.index] = fr.error or "unreadable"
-            else:
-                try:
-                    out = det(fr.image)
-                except Exception as e:        # a detector failure on one frame must not stop the run
-                    out = None
-                    failed[fr.index] = f"detector error: {e}"
-                if out is None:
-                    failed.setdefault(fr.index, "no person detected")
-                else:
-                    r33 = np.concatenate([out[0], out[1][:, None]], 1)
-                    p, c = blazepose_to_coco17(out[0], out[1])
-                    if (c > 0).sum() < 2:
-                        failed[fr.index] = "fewer than 2 confident joints"
-            P.append(p)
-            C.append(c)
-            raw33.append(r33)
-            if bar is not None:
-                bar.update(1)
+        try:
+            for fr in source:
+                p, c, r33, err = _detect_one(det, fr)
+                if err:
+                    failed[fr.index] = err
+                names.append(fr.name)
+                P.append(p)
+                C.append(c)
+                raw33.append(r33)
+                if bar is not None:
+                    bar.update(1)
+        except KeyboardInterrupt:     # keep what was detected: those frames are lifted and written
+            n = min(len(P), len(C), len(names), len(raw33))
+            P, C, names, raw33 = P[:n], C[:n], names[:n], raw33[:n]
+            failed = {k: v for k, v in failed.items() if k < n}
+            interrupted = n
     if bar is not None:
         bar.close()
     kp = Keypoints2D(np.array(P).reshape(-1, 17, 2), np.array(C).reshape(-1, 17), names, failed, str(source.path),
                      "blazepose33")
     kp.raw = np.array(raw33).reshape(-1, 33, 3)
+    kp.interrupted = interrupted
     return kp, time.perf_counter() - t0
 
 
@@ -298,6 +311,16 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
         frames_for_render = src
     fps = float(fps or src_fps or 30.0)
     T = kp.num_frames
+    if T == 0:
+        raise InputError(f"{inp}: no frames")
+    if not is_keypoints:
+        # the 2D first, so that it survives whatever happens later (and can be lifted again without
+        # detecting: `monocap lift OUTDIR/<stem>_2d.npz`)
+        save_monocap_npz(out / f"{stem}_2d.npz", keypoints_2d=kp.keypoints_2d, confidence=kp.confidence,
+                         skeleton="coco17", fps=fps, frame_names=np.asarray([str(n) for n in kp.frame_names]),
+                         detections_blazepose33=kp.raw)
+        if kp.interrupted is not None:
+            log(f"interrupted after {kp.interrupted} frame(s): lifting and writing those")
     res = lift_keypoints(kp, method, model=model, refine=refine, method_options=method_options)
     timings.update(res.timings)
     t0 = time.perf_counter()
@@ -343,7 +366,7 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
         timings["render_s"] = time.perf_counter() - t0
     timings["total_s"] = time.perf_counter() - t_start
     failed = {int(t): s for t, s in enumerate(res.status) if s != "ok"}
-    report = {"input": str(inp), "kind": kind, "frames": T, "lifted": int(lifted.sum()), "failed": failed,
+    report = {"input": str(inp), "kind": kind, "frames": T, "interrupted_after": kp.interrupted, "lifted": int(lifted.sum()), "failed": failed,
               "method": res.method, "refined": res.refined, "fps": fps, "image_size": image_size,
               "timings_s": {k: round(v, 4) for k, v in timings.items()},
               "frames_per_s": {k[:-2]: round(T / v, 2) for k, v in timings.items() if v > 0},

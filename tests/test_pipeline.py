@@ -155,3 +155,41 @@ def test_lift_short_clip_end_to_end(tmp_path):
     # a corrupt video is a clear error, not a crash
     (tmp_path / "bad.mp4").write_bytes(b"\x00" * 1000)
     assert main(["lift", str(tmp_path / "bad.mp4"), "-o", str(tmp_path / "o2")]) == 2
+
+
+def test_interrupted_detection_keeps_the_frames_so_far(monkeypatch):
+    """Ctrl-C in a long detection: the frames detected so far come back (and are then lifted)."""
+    import monocap.detect as detect
+    from monocap.io.media import Frame
+    from monocap.pipeline import detect_frames
+    P33 = np.random.default_rng(0).uniform(50, 200, (33, 2))
+
+    class FakeDetector:
+        def __init__(self, tracking=True):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            pass
+
+        def __call__(self, image):
+            return None if image.mean() < 10 else (P33, np.full(33, 0.9))
+
+    class Source:
+        kind, path = "video", Path("fake.mp4")
+
+        def __len__(self):
+            return 100
+
+        def __iter__(self):
+            for k in range(100):
+                if k == 6:
+                    raise KeyboardInterrupt
+                yield Frame(k, f"{k:06d}", np.full((8, 8, 3), 0 if k == 2 else 255, np.uint8))
+
+    monkeypatch.setattr(detect, "BlazePoseDetector", FakeDetector)
+    kp, dt = detect_frames(Source(), progress=False)
+    assert kp.interrupted == 6 and kp.num_frames == 6 and kp.failed == {2: "no person detected"}
+    assert kp.raw.shape == (6, 33, 3) and np.isnan(kp.raw[2]).all()

@@ -78,6 +78,7 @@ class Keypoints2D:
     skeleton: str = "coco17"
     fps: float | None = None
     raw: np.ndarray | None = None       # the detector's own landmarks (T, n, 3): x, y, confidence
+    interrupted: int | None = None      # detection stopped (Ctrl-C) after this many frames
 
     @property
     def num_frames(self) -> int:

@@ -218,7 +218,9 @@ def _refine_gram_factor(P: np.ndarray, G: np.ndarray) -> np.ndarray:
         return np.concatenate([(A[:, 0, 0] - A[:, 1, 1]) / tr, 2 * A[:, 0, 1] / tr])
 
     scale = np.sqrt((G ** 2).mean())
-    out = least_squares(lambda g: res(g * scale), (G / scale).ravel(), method="lm", max_nfev=200 * n)
+    # Levenberg-Marquardt needs at least as many residuals (2 per frame) as unknowns (3n)
+    method = "lm" if 2 * P.shape[0] >= 3 * n else "trf"
+    out = least_squares(lambda g: res(g * scale), (G / scale).ravel(), method=method, max_nfev=200 * n)
     return out.x.reshape(n, 3) * scale
 
 

@@ -145,3 +145,13 @@ def test_bad_input_raises(name):
         fn(obs.keypoints_2d, sk, k=0)
     with pytest.raises(InputError, match="k:"):
         fn(obs.keypoints_2d, sk, k=21 if name == "akhter-dct" else 6)
+
+
+def test_dai_on_a_short_sequence():
+    # fewer camera constraints than Gram-factor unknowns: must still run (not a scipy error)
+    from monocap.data import demo_walk
+    from monocap.methods import reconstruct_dai
+    from monocap.simulate import simulate_observations
+    P, sk = demo_walk()
+    obs = simulate_observations(P[:8], sk, seed=0)
+    assert np.isfinite(reconstruct_dai(obs.keypoints_2d, sk, obs.confidence).poses_3d).all()

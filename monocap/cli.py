@@ -476,6 +476,12 @@ def main(argv: list[str] | None = None) -> int:
     if argv[:1] == ["bench"]:
         args, rest = ap.parse_known_args(argv)
         return cmd_bench(args, rest)
+    if argv[:2] == ["train", "supervised"]:
+        from .repnet.supervised import main as train_supervised_main
+        try:
+            return train_supervised_main(argv[2:])
+        except InputError as e:
+            return _fail(str(e))
     args = ap.parse_args(argv)
     handlers = {"reconstruct": cmd_reconstruct, "evaluate": cmd_evaluate, "demo": cmd_demo,
                 "skeletons": cmd_skeletons, "basis": cmd_basis, "classify": cmd_classify,

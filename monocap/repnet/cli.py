@@ -18,6 +18,10 @@ __all__ = ["add_train_parser", "cmd_train"]
 def add_train_parser(sub) -> None:
     p = sub.add_parser("train", help="train a model (RepNet, thesis Ch. 5; needs torch)")
     tsub = p.add_subparsers(dest="train_command", required=True)
+    # its own parser (monocap.repnet.supervised.build_parser) takes the arguments: see cli.main
+    tsub.add_parser("supervised", add_help=False,
+                    help="supervised baseline (Martinez et al. 2017) on paired Human3.6M data; "
+                         "`monocap train supervised --help` for its options")
     q = tsub.add_parser("repnet", help="weakly supervised RepNet training (WGAN-GP, unpaired 2D and 3D)",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     src = q.add_argument_group("data (either --h36m, or --data-3d with --data-2d)")

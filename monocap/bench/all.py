@@ -535,6 +535,10 @@ def job_argv(job: Job, args, plot_dir: Path | None) -> list[str]:
         for opt in ("model", "model_gt", "model_nokcs"):
             if getattr(args, opt):
                 argv += [f"--{opt.replace('_', '-')}", str(getattr(args, opt))]
+    if args.paths and not args.quick and job.key in ("kcs", "pca"):
+        argv += ["--paths", str(args.paths)]
+    if args.seeds and not args.quick and job.key == "crossdataset":
+        argv += ["--seeds", str(args.seeds)]
     if job.key == "scaling":
         argv += ["--threads", str(args.threads)]
         if plot_dir is not None:
@@ -595,6 +599,9 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-plots", action="store_true")
     ap.add_argument("--workers", type=int, default=1, help="processes of the benchmarks that take --workers "
                     "(default 1)")
+    ap.add_argument("--paths", type=int, help="camera paths per CMU sequence for bench kcs / pca (default: theirs, "
+                    "the protocol's 20); fewer make the full run shorter and are printed in each section's command")
+    ap.add_argument("--seeds", type=int, help="camera paths per CMU sequence for bench crossdataset (default 20)")
     ap.add_argument("--threads", type=int, default=1, help="BLAS / torch threads (default 1)")
     ap.add_argument("--model", help="bench repnet --model (default: the shipped model)")
     ap.add_argument("--model-gt", help="bench repnet --model-gt: RepNet+2DGT rows and Table 5.6")

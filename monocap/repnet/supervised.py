@@ -42,6 +42,7 @@ from ..skeleton import Skeleton
 from .data import check_train_subjects, h36m_split, normalise_2d
 from .lift import Lifter
 from .store import _atomic_save, _load_tensors, _opt_state, _opt_tensors, read_header
+from .train import RunOptions
 
 __all__ = [
     "FORMAT",
@@ -283,7 +284,7 @@ def load_supervised_lifter(path) -> SupervisedLifter:
 
 # ====================================================================== training
 @dataclass
-class SupervisedTrainConfig:
+class SupervisedTrainConfig(RunOptions):
     """Training hyper-parameters.  Martinez et al.: Adam, lr 1e-3, ``lr * 0.96 ** (step / 100000)``
     (continuous exponential decay), batch 64, 200 epochs, max-norm 1.  ``max_norm`` here renormalises
     each linear layer's weight rows to at most that L2 norm after every step (Srivastava et al. 2014;
@@ -295,12 +296,6 @@ class SupervisedTrainConfig:
     lr_decay_rate: float = 0.96
     lr_decay_steps: int = 100000
     max_norm: float = 0.0
-    seed: int = 0
-    max_minutes: float | None = None
-    val_every: int = 1000
-    checkpoint_every: int = 2000
-    threads: int | None = None
-    half: bool = True
 
     def __post_init__(self):
         if self.batch_size < 2 or self.epochs <= 0 or self.lr <= 0 or self.lr_decay_steps < 1 or self.max_norm < 0:

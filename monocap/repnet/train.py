@@ -29,11 +29,25 @@ from ..skeleton import Skeleton
 from .model import Critic, PoseCameraNet, RepNetConfig, camera_loss, reprojection_loss
 from .store import load_checkpoint, save_checkpoint, save_model
 
-__all__ = ["TrainConfig", "train_repnet", "joint_weights"]
+__all__ = ["RunOptions", "TrainConfig", "train_repnet", "joint_weights"]
 
 
 @dataclass
-class TrainConfig:
+class RunOptions:
+    """What every trainer here takes besides its hyper-parameters: the seed, a time budget, how
+    often to validate and checkpoint (steps), torch threads (None = torch's default) and whether
+    the saved model is float16."""
+
+    seed: int = 0
+    max_minutes: float | None = None
+    val_every: int = 1000
+    checkpoint_every: int = 2000
+    threads: int | None = None
+    half: bool = True
+
+
+@dataclass
+class TrainConfig(RunOptions):
     """Training hyper-parameters; defaults follow the author's released code where the thesis is
     silent (Adam 1e-4, betas (0.5, 0.9), gradient penalty 10, one critic step per generator step,
     lr / 10 after epochs 5, 10, 15, L1 losses with joint weights)."""
@@ -52,12 +66,6 @@ class TrainConfig:
     norm: str = "l1"
     joint_weights: str = "released"
     dropout: float = 0.2
-    seed: int = 0
-    max_minutes: float | None = None
-    val_every: int = 1000
-    checkpoint_every: int = 2000
-    threads: int | None = None
-    half: bool = True
 
     def __post_init__(self):
         if self.norm not in ("l1", "fro"):

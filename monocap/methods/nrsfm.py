@@ -171,7 +171,8 @@ def _min_trace_norm_gram(P: np.ndarray, K: int, iterations: int = 60) -> np.ndar
     n = P.shape[-1]
     A = _gram_constraints(P)
     d = 2 * K * K - K
-    _, _, Vt = np.linalg.svd(A, full_matrices=True)
+    # the right singular vectors only: a full U would be (2T x 2T), gigabytes for 10^4 frames
+    _, _, Vt = np.linalg.svd(A, full_matrices=A.shape[0] < A.shape[1])
     Nv = Vt[-d:]
     Nv = Nv * np.where(Nv[:, :1] < 0, -1.0, 1.0)          # deterministic signs, as in the authors' code
     N = _sym(Nv, n)                                        # (d, n, n)

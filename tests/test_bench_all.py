@@ -106,7 +106,7 @@ def test_report_has_every_section_command_seed_machine_and_runtime():
     assert "crossdataset.py` is not there" in text and "module not found" in text
     assert "* a note after Table 5.2" in text
     # summary: thesis vs ours, baselines of the same run
-    row = next(line for line in text.splitlines() if line.startswith("| 4.2 walk35: KCS (monocap)"))
+    row = next(line for line in text.splitlines() if line.startswith("| 4.2 walk35 [clean]: KCS (monocap)"))
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells[1:3] == ["18.94", "24.51"] and "baseline: mean pose 64.97" in cells[3]
     assert any(line.startswith("| 5.2 Avg.: monocap RepNet (SH)") and "79.77" in line for line in text.splitlines())
@@ -179,6 +179,6 @@ def test_bench_all_quick_kcs_matches_thesis_columns(tmp_path, monkeypatch):
     out = tmp_path / "R.md"
     assert bench_all.run(["--quick", "-o", str(out), "--no-plots"]) == 0
     text = out.read_text()
-    assert "| 4.2 walk35: KCS (monocap)" in text and "18.94" in text
+    assert "| 4.2 walk35 [clean]: KCS (monocap)" in text and "18.94" in text
     assert "command: `monocap bench kcs --quick --no-h36m --methods 'KCS (monocap)' --workers 1`" in text
     assert compare_reports(text, text) == ([], [])

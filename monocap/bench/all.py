@@ -291,6 +291,9 @@ def summary_rows(section: str, job_results: list[tuple[JobResult, list[Table]]])
             used = {x for p in pairs for x in p}
             rows = {r[0]: r for r in tab.rows if r}
             base = [r for r in tab.rows if r and r[0] not in used and not r[0].startswith("thesis ")]
+            # several conditions of one table (bench kcs: clean, 10% missing, ...): name the condition
+            cm = re.match(r"PA-MPJPE \(mm\), ([^(]+?)\s*(\(|$)", tab.title)
+            cond = f" [{cm.group(1)}]" if cm else ""
             for c in (cols or tab.header[1:]):
                 if c not in idx:
                     continue
@@ -300,7 +303,7 @@ def summary_rows(section: str, job_results: list[tuple[JobResult, list[Table]]])
                         continue
                     m = re.search(r"\(Table (\d\.\d+)\)$", th)
                     tag = f" (Table {m.group(1)})" if m and m.group(1) != section else ""
-                    out.append([f"{section} {c}{tag}: {ours}", rows[th][idx[c]], rows[ours][idx[c]], bl])
+                    out.append([f"{section} {c}{cond}{tag}: {ours}", rows[th][idx[c]], rows[ours][idx[c]], bl])
                     bl = "as above" if bl else ""
     return out
 

@@ -337,11 +337,7 @@ def train_supervised(keypoints_2d: np.ndarray, visible: np.ndarray, poses_3d: np
     W, V, P = _check_pairs(keypoints_2d, visible, poses_3d, J)
     if len(W) < cfg.batch_size:
         raise InputError(f"need at least batch_size={cfg.batch_size} training pairs, got {len(W)}")
-    if cfg.threads:
-        torch.set_num_threads(cfg.threads)
-    torch.manual_seed(cfg.seed)
-    out_path = Path(out_path)
-    ckpt = Path(checkpoint) if checkpoint else out_path.with_name(out_path.name + ".ckpt")
+    out_path, ckpt = cfg.start(out_path, checkpoint)
     vis = torch.as_tensor(V > 0, dtype=torch.float32)
     ign = [skeleton.index(n) for n in ignored_joints]
     vis[:, ign] = 0.0

@@ -45,6 +45,15 @@ class RunOptions:
     threads: int | None = None
     half: bool = True
 
+    def start(self, out_path, checkpoint=None) -> tuple[Path, Path]:
+        """Set torch's thread count and seed; return the model path and its checkpoint path
+        (default ``<model>.ckpt``)."""
+        if self.threads:
+            torch.set_num_threads(self.threads)
+        torch.manual_seed(self.seed)
+        out_path = Path(out_path)
+        return out_path, Path(checkpoint) if checkpoint else out_path.with_name(out_path.name + ".ckpt")
+
 
 @dataclass
 class TrainConfig(RunOptions):
@@ -137,11 +146,7 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         raise InputError(f"visible: expected {keypoints_2d.shape[:2]}, got {visible.shape}")
     if len(poses_3d) < cfg.batch_size or len(keypoints_2d) < cfg.batch_size:
         raise InputError(f"need at least batch_size={cfg.batch_size} 2D and 3D training poses")
-    if cfg.threads:
-        torch.set_num_threads(cfg.threads)
-    torch.manual_seed(cfg.seed)
-    out_path = Path(out_path)
-    ckpt = Path(checkpoint) if checkpoint else out_path.with_name(out_path.name + ".ckpt")
+    out_path, ckpt = cfg.start(out_path, checkpoint)
 
     data = _Data(torch.as_tensor(keypoints_2d, dtype=torch.float32), torch.as_tensor(visible > 0, dtype=torch.float32),
                  torch.as_tensor(poses_3d, dtype=torch.float32) * model_cfg.pose_scale)

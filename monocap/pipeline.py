@@ -357,7 +357,8 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
         try:
             suffix = ".png" if T == 1 else (".gif" if render == "gif" else ".mp4")
             imgs = ((fr.image for fr in frames_for_render) if frames_for_render is not None else (None for _ in range(T)))
-            files["render"] = __import__("monocap.render", fromlist=["render_sequence"]).render_sequence(
+            from .render import render_sequence
+            files["render"] = render_sequence(
                 out / f"{stem}_render{suffix}", imgs, res.keypoints_2d, res.confidence, res.skeleton, cam,
                 res.skeleton, fps=fps, status=status_out, image_size=image_size)
         except (InputError, OSError, ValueError) as e:

@@ -10,7 +10,7 @@ import numpy as np
 from .geometry import procrustes_align
 from .skeleton import Skeleton, bone_lengths
 
-__all__ = ["mpjpe", "pa_mpjpe", "n_mpjpe", "pck3d", "auc", "symmetry_error", "bone_length_std",
+__all__ = ["mpjpe", "acceleration_error", "pa_mpjpe", "n_mpjpe", "pck3d", "auc", "symmetry_error", "bone_length_std",
            "thesis_error_e", "evaluate_all"]
 
 _M_TO_MM = 1000.0
@@ -120,6 +120,18 @@ def bone_length_std(poses, skeleton: Skeleton, scale_normalise: bool = True) -> 
         tot = L.sum(-1, keepdims=True)
         L = L * (tot.mean() / np.maximum(tot, 1e-12))
     return L.std(0) * _M_TO_MM
+
+
+def acceleration_error(pred, gt) -> np.ndarray:
+    """Per-frame mean joint distance of the second temporal differences (mm / frame^2) of two
+    sequences ``(T, J, 3)`` in metres, ``(T - 2,)`` (as VideoPose3D's acceleration error); the
+    poses are compared as given (no alignment)."""
+    pred, gt = _check(pred, gt)
+    if pred.ndim != 3 or len(pred) < 3:
+        raise ValueError(f"acceleration_error: need (T >= 3, J, 3) sequences, got {pred.shape}")
+    a = pred[2:] - 2 * pred[1:-1] + pred[:-2]
+    b = gt[2:] - 2 * gt[1:-1] + gt[:-2]
+    return np.linalg.norm(a - b, axis=-1).mean(-1) * _M_TO_MM
 
 
 def thesis_error_e(W_in, W_rec) -> float:

@@ -216,3 +216,16 @@ def test_evaluate_all_is_consistent_with_the_single_metrics():
     assert r["pa_mpjpe_mm"] <= r["n_mpjpe_mm"] <= r["mpjpe_mm"] + 1e-9
     assert r["pck3d_150mm_pct"] == pytest.approx(pck3d(pred, gt))
     assert r["symmetry_error_mm"] == pytest.approx(symmetry_error(pred, SK).mean())
+
+
+def test_acceleration_error_ignores_constant_velocity_and_sees_jitter():
+    from monocap.metrics import acceleration_error
+    rng = np.random.default_rng(0)
+    G = rng.normal(size=(20, 17, 3))
+    drift = np.arange(20)[:, None, None] * np.array([0.01, 0.0, -0.02])   # constant velocity: no acceleration
+    np.testing.assert_allclose(acceleration_error(G + drift, G), 0.0, atol=1e-9)
+    P = G.copy()
+    P[10, 3] += [0.001, 0, 0]                                               # 1 mm jitter of one joint
+    e = acceleration_error(P, G)
+    assert e.shape == (18,)
+    np.testing.assert_allclose(e[[8, 9, 10]], np.array([1, 2, 1]) / 17, atol=1e-9)

@@ -19,16 +19,12 @@ import time
 
 import numpy as np
 
-from ..metrics import pa_mpjpe
+from ..metrics import acceleration_error, pa_mpjpe
 from ..skeleton import bone_lengths
 from ..skeleton import get_skeleton
 from .common import machine_line, parallel_map, print_table, require_data
 
 _TRAIN = ("S1", "S5", "S6", "S7", "S8")
-
-
-def _accel(P: np.ndarray) -> np.ndarray:
-    return P[2:] - 2 * P[1:-1] + P[:-2]
 
 
 def _task(item):
@@ -52,8 +48,7 @@ def _task(item):
         L = bone_lengths(X[:, ej], _eval_skeleton(sk, ej))
         out[label] = {"pa": float(pa_mpjpe(X[:, ej], G[:, ej]).mean()),
                       "bone_std": float((L.std(0)).mean() * 1000),
-                      "accel": float(np.linalg.norm(_accel(X[:, ej]) - _accel(G[:, ej]), axis=-1).mean() * 1000)
-                      if len(X) > 2 else float("nan")}
+                      "accel": float(acceleration_error(X[:, ej], G[:, ej]).mean()) if len(X) > 2 else float("nan")}
     return out
 
 

@@ -21,9 +21,7 @@ bases ``walk``, ``run`` and ``jump`` (h36m17, ``monocap/data/basis_*.npz``, buil
 from __future__ import annotations
 
 import os
-import zipfile
-import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Sequence

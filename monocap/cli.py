@@ -22,6 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .cliargs import OneLineParser, check_output, count, fraction, non_negative, non_negative_count, number, positive
+from .errors import InputError, Terminated
+
 __all__ = ["main"]
 
 
@@ -30,13 +33,10 @@ def _fail(msg: str) -> int:
     return 2
 
 
-def _output_problem(inp: Path, out: Path) -> str | None:
-    """Why ``out`` cannot be written (inputs are never overwritten), or None."""
-    if out.resolve() == inp.resolve():
-        return f"output {str(out)!r} is the input file; choose another name (inputs are never overwritten)"
-    if not out.parent.exists():
-        return f"output folder {str(out.parent)!r} does not exist"
-    return None
+def _last(values) -> float | None:
+    """The final entry of a diagnostics series (a list, an array or one number), or None."""
+    a = np.atleast_1d(np.asarray(values if values is not None else [], dtype=np.float64))
+    return float(a[-1]) if a.size else None
 
 
 def _skeleton_from_args(args, default):
@@ -84,9 +84,7 @@ def cmd_reconstruct(args) -> int:
 
     inp = Path(args.input)
     out = Path(args.output)
-    problem = _output_problem(inp, out)
-    if problem:
-        return _fail(problem)
+    check_output(args.output, inp)
     d = load_monocap_npz(inp)
     if d["keypoints_2d"] is None:
         return _fail(f"{inp}: no 'keypoints_2d' to reconstruct from")
@@ -112,7 +110,7 @@ def cmd_reconstruct(args) -> int:
     extra = {
         "cameras": rec.cameras, "translations": rec.translations,
         "input_keypoints_2d": d["keypoints_2d"],
-        "reprojection_px": np.asarray(diag.get("reprojection_px", []), dtype=np.float64),
+        "reprojection_px": np.atleast_1d(np.asarray(diag.get("reprojection_px", []), dtype=np.float64)),
         "diagnostics_json": json.dumps({k: v for k, v in diag.items() if k != "reprojection_px"}, default=float),
     }
     if d["confidence"] is not None:
@@ -121,10 +119,11 @@ def cmd_reconstruct(args) -> int:
         extra["input_poses_3d"] = d["poses_3d"]
     save_monocap_npz(out, keypoints_2d=W, confidence=conf, poses_3d=rec.poses_3d, skeleton=skel, fps=d["fps"],
                      **extra)
-    rep = diag.get("reprojection_px")
+    rep = _last(diag.get("reprojection_px"))
     T = W.shape[0]
     print(f"{args.method}: {T} frames, {skel.num_joints} joints ({skel.name}) in {dt:.3f} s "
-          f"({T / dt:.0f} frames/s)" + (f"; reprojection error {rep[-1]:.2f} px" if rep else "") + f" -> {out}")
+          f"({T / max(dt, 1e-9):.0f} frames/s)" + (f"; reprojection error {rep:.2f} px" if rep is not None else "")
+          + f" -> {out}")
     return 0
 
 
@@ -136,6 +135,11 @@ def cmd_evaluate(args) -> int:
     for name, d in ((args.prediction, p), (args.ground_truth, g)):
         if d["poses_3d"] is None:
             return _fail(f"{name}: no 'poses_3d' to evaluate")
+    ps, gs = p["skeleton"], g["skeleton"]
+    if ps.joints != gs.joints or tuple(ps.parents) != tuple(gs.parents):
+        return _fail(f"prediction skeleton {ps.name!r} ({ps.num_joints} joints) differs from the ground truth's "
+                     f"{gs.name!r} ({gs.num_joints} joints); metrics need the same joints in both: convert one "
+                     f"(monocap.skeleton.convert, `monocap skeletons --map FROM TO`) and evaluate again")
     if p["poses_3d"].shape != g["poses_3d"].shape:
         return _fail(f"prediction poses {p['poses_3d'].shape} and ground truth {g['poses_3d'].shape} differ in shape")
     res = evaluate_all(p["poses_3d"], g["poses_3d"], g["skeleton"], allow_reflection=args.allow_reflection)
@@ -157,6 +161,8 @@ def cmd_demo(args) -> int:
     from .simulate import simulate_observations
 
     from .data import demo_walk
+    if args.output is not None:
+        check_output(args.output)
     P, sk = demo_walk()
     obs = simulate_observations(P, sk, seed=args.seed, noise_pct=args.noise, occlusion=args.missing)
     print(f"demo: CMU 35_01 walk, {len(P)} frames at 30 Hz, {sk.num_joints} joints ({sk.name}); simulated "
@@ -169,12 +175,12 @@ def cmd_demo(args) -> int:
     res = evaluate_all(rec.poses_3d, P, sk)
     base = float(pa_mpjpe(reconstruct_mean_depth(obs.keypoints_2d, sk, obs.confidence).poses_3d, P).mean())
     its = rec.diagnostics.get("iterations")
-    rep = rec.diagnostics.get("reprojection_px") or [float("nan")]
+    rep = _last(rec.diagnostics.get("reprojection_px"))
     lift_s = rec.diagnostics.get("lift_s")     # repnet: the lifting alone, without importing torch
     timing = (f"{dt:.3f} s, of which {dt - lift_s:.3f} s importing torch and loading the model, {lift_s:.4f} s lifting "
               f"({len(P) / lift_s:.0f} frames/s)" if lift_s else f"{dt:.3f} s ({len(P) / dt:.0f} frames/s)")
     print(f"{args.method} reconstruction: {timing}"
-          + (f", {its} iterations" if its is not None else "") + f", reprojection error {rep[-1]:.2f} px")
+          + (f", {its} iterations" if its is not None else "") + (f", reprojection error {rep:.2f} px" if rep is not None else ""))
     print(f"PA-MPJPE {res['pa_mpjpe_mm']:.1f} mm (baseline mean-pose depth: {base:.1f} mm), "
           f"PCK3D {res['pck3d_150mm_pct']:.1f} %, bone-length std {res['bone_length_std_mm']:.1f} mm")
     if args.output:
@@ -231,8 +237,7 @@ def cmd_basis(args) -> int:
     from .skeleton import get_skeleton
     skel = get_skeleton(args.skeleton)
     out = Path(args.output)
-    if not out.parent.exists():
-        return _fail(f"output folder {str(out.parent)!r} does not exist")
+    check_output(args.output)
     files = [Path(f) for f in args.files]
     if any(out.resolve() == f.resolve() for f in files):
         return _fail(f"output {str(out)!r} is one of the inputs; choose another name")
@@ -249,10 +254,9 @@ def cmd_classify(args) -> int:
     from .classify import DEFAULT_THRESHOLD, classify_motion
     from .io.npz import load_monocap_npz
     inp = Path(args.input)
-    out = Path(args.output) if args.output else None
-    problem = out is not None and _output_problem(inp, out)
-    if problem:
-        return _fail(problem)
+    out = Path(args.output) if args.output is not None else None
+    if out is not None:
+        check_output(args.output, inp)
     d = load_monocap_npz(inp)
     if d["keypoints_2d"] is None:
         return _fail(f"{inp}: no 'keypoints_2d' to classify")
@@ -292,10 +296,8 @@ def cmd_classify(args) -> int:
 def cmd_plot(args) -> int:
     from .io.npz import load_monocap_npz
     from . import plots
+    check_output(args.output, args.input)
     d = load_monocap_npz(args.input)
-    problem = _output_problem(Path(args.input), Path(args.output))
-    if problem:
-        return _fail(problem)
     try:
         if args.what == "convergence":
             rep = d.get("reprojection_px")
@@ -328,16 +330,22 @@ def cmd_plot(args) -> int:
 
 def cmd_lift(args) -> int:
     from .pipeline import run_lift
+    for inp in args.input:
+        check_output(args.output, inp, folder=True)
     refine = None if args.refine == "auto" else args.refine == "on"
+    fit_2d = None if args.fit_2d == "auto" else args.fit_2d == "on"
     opts = {"basis": args.basis} if args.basis else {}
-    rep = run_lift(args.input, args.output, method=args.method, model=args.model, method_options=opts,
-                   refine=refine, focal=args.focal,
+    inputs = args.input if len(args.input) > 1 else args.input[0]
+    rep = run_lift(inputs, args.output, method=args.method, model=args.model, method_options=opts,
+                   refine=refine, fit_2d=fit_2d, mode=args.mode, focal=args.focal,
                    fps=args.fps, render=args.render, tracking=None if args.tracking == "auto" else args.tracking == "on",
-                   progress=not args.quiet)
+                   progress=not args.quiet, log=(lambda m: None) if args.quiet else print)
     ts = rep["timings_s"]
     parts = [f"{k[:-2]} {v:.2f} s" for k, v in ts.items() if k != "total_s"]
-    print(f"{rep['input']}: {rep['frames']} frame(s), {rep['lifted']} lifted with {rep['method']}"
-          f"{' + temporal refinement' if rep['refined'] else ''}; {', '.join(parts)}; "
+    extras = [x for x, on in ((" + temporal refinement", rep["refined"]), (" + fit to the 2D", rep.get("fit_2d")))
+              if on]
+    print(f"{len(args.input)} input(s), {rep['frames']} frame(s) as {rep['mode']}, {rep['lifted']} lifted with "
+          f"{rep['method']}{''.join(extras)}; {', '.join(parts)}; "
           f"{rep['frames'] / max(ts['total_s'], 1e-9):.1f} frames/s end to end")
     if rep["failed"]:
         shown = list(rep["failed"].items())[:5]
@@ -362,7 +370,7 @@ def cmd_bench(args, rest) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     from .methods import METHODS
-    ap = argparse.ArgumentParser(prog="monocap", description="Markerless 3D human motion capture from one "
+    ap = OneLineParser(prog="monocap", description="Markerless 3D human motion capture from one "
                                  "uncalibrated camera (Wandt 2020).")
     sub = ap.add_subparsers(dest="command", required=True)
 
@@ -372,19 +380,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--skeleton", help="built-in skeleton (default: the input's); see `monocap skeletons`")
     p.add_argument("--skeleton-file", help="custom skeleton JSON (joints, parents, left, right, extra_bones, rest_pose)")
     p.add_argument("-o", "--output", required=True, help="output .npz (written atomically)")
-    p.add_argument("--lam", type=float, help="KCS: nuclear-norm weight (default 0.05)")
-    p.add_argument("--iterations", type=int, help="KCS: camera/shape alternations (default 10)")
-    p.add_argument("--gamma", type=float, help="KCS, pca: camera flip regulariser, Eq. 4.12 (default 0)")
-    p.add_argument("--length-slack", type=float, help="KCS: softness of the bone-length constraint (default 0.2)")
+    p.add_argument("--lam", type=non_negative, help="KCS: nuclear-norm weight (default 0.05)")
+    p.add_argument("--iterations", type=count, help="KCS: camera/shape alternations (default 10)")
+    p.add_argument("--gamma", type=non_negative, help="KCS, pca: camera flip regulariser, Eq. 4.12 (default 0)")
+    p.add_argument("--length-slack", type=non_negative, help="KCS: softness of the bone-length constraint (default 0.2)")
     p.add_argument("--camera-regime", choices=["auto", "constant", "varying"],
                    help="KCS: is the person's image scale constant (e.g. far away) or varying (default auto)")
     p.add_argument("--no-bone-step", action="store_true", help="KCS: literal Algorithm 2 (no bone-length step)")
     p.add_argument("--basis", help="pca, pca-periodic: pose basis, a shipped one (walk, run, jump) or a file from "
                    "`monocap basis fit`")
-    p.add_argument("--beta", type=float, help="pca: bone-length variance weight, Eq. 4.21 (default 3); "
+    p.add_argument("--beta", type=non_negative, help="pca: bone-length variance weight, Eq. 4.21 (default 3); "
                    "--gamma and --iterations also apply to pca and pca-periodic")
     p.add_argument("--relative-variance", action="store_true", help="pca: relative bone-length variance")
-    p.add_argument("--basis-k", type=int, help="pca, pca-periodic: use only the first K base poses of the basis")
+    p.add_argument("--basis-k", type=count, help="pca, pca-periodic: use only the first K base poses of the basis")
     p.add_argument("--offset", action="store_true", help="pca-periodic: also fit a constant per coefficient")
     p.add_argument("--model", help="repnet: model file from `monocap train repnet` (default: the shipped model, "
                    "trained on Human3.6M; see monocap/models/MODEL_CARD.md)")
@@ -398,9 +406,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="reconstruct the embedded CMU walk from a simulated camera")
     p.add_argument("--method", choices=sorted(METHODS), default="kcs", help="reconstruction method (pca methods "
                    "use the shipped walk basis; repnet the shipped model)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--noise", type=float, default=0.0, help="noise, %% of the largest 2D range of motion")
-    p.add_argument("--missing", type=float, default=0.0, help="fraction of missing joints")
+    p.add_argument("--seed", type=non_negative_count, default=0)
+    p.add_argument("--noise", type=non_negative, default=0.0, help="noise, %% of the largest 2D range of motion")
+    p.add_argument("--missing", type=fraction, default=0.0, help="fraction of missing joints")
     p.add_argument("-o", "--output", help="also write the reconstruction as a monocap npz")
 
     p = sub.add_parser("skeletons", help="list built-in skeletons and joint maps")
@@ -413,8 +421,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("files", nargs="+", help="BVH files (CMU joint set) or monocap .npz files with poses_3d")
     q.add_argument("--skeleton", default="h36m17", help="joint set of the basis (default h36m17); inputs are "
                    "converted to it")
-    q.add_argument("-k", type=int, default=6, help="number of base poses (default 6, thesis Fig. 4.8)")
-    q.add_argument("--fps", type=float, default=30.0, help="resample BVH files to this rate (default 30)")
+    q.add_argument("-k", type=count, default=6, help="number of base poses (default 6, thesis Fig. 4.8)")
+    q.add_argument("--fps", type=positive, default=30.0, help="resample BVH files to this rate (default 30)")
     q.add_argument("--no-align", action="store_true", help="do not turn poses to a canonical heading")
     q.add_argument("-o", "--output", required=True, help="output basis .npz (written atomically)")
 
@@ -423,10 +431,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("input", help="monocap .npz with keypoints_2d (T, J, 2), optional confidence, skeleton")
     p.add_argument("--basis", required=True, help="basis of the periodic motion: walk, run or a file from "
                    "`monocap basis fit`")
-    p.add_argument("--window", type=int, default=10, help="frames per periodic reconstruction (default 10, thesis)")
-    p.add_argument("--threshold", type=float, help="2D error / person's 2D height above which a frame is "
+    p.add_argument("--window", type=number(int, lo=2), default=10, help="frames per periodic reconstruction (default 10, thesis)")
+    p.add_argument("--threshold", type=positive, help="2D error / person's 2D height above which a frame is "
                    "non-periodic (default: calibrated on walks, see monocap/classify.py)")
-    p.add_argument("--stride", type=int, help="frames between windows (default window // 2)")
+    p.add_argument("--stride", type=count, help="frames between windows (default window // 2)")
     p.add_argument("--json", action="store_true", help="segments as one JSON line (end exclusive)")
     p.add_argument("-o", "--output", help="also reconstruct with automatic switching (periodic model on periodic "
                    "segments, non-periodic elsewhere) and write this monocap .npz (atomically)")
@@ -439,26 +447,35 @@ def build_parser() -> argparse.ArgumentParser:
                         "poses; bones: bone lengths over time; errors: per-joint PA-MPJPE against --ground-truth")
     p.add_argument("input", help="a monocap .npz (output of `reconstruct` or `lift`)")
     p.add_argument("-o", "--output", required=True, help="PNG file (written atomically)")
-    p.add_argument("--frames", type=int, default=8, help="skeletons: number of frames in the grid (default 8)")
+    p.add_argument("--frames", type=count, default=8, help="skeletons: number of frames in the grid (default 8)")
     p.add_argument("--ground-truth", help="errors: monocap .npz with the true poses_3d (same joints and frames)")
 
     p = sub.add_parser("lift", help="image / folder of images / video / keypoint file -> 3D (npz, JSON, CSV, BVH, "
                                     "HTML viewer, rendered video)")
-    p.add_argument("input", help="an image, a folder of images, a video, an OpenPose JSON file or folder, a COCO "
-                                 "keypoint-results JSON, or a monocap .npz of 2D keypoints")
+    p.add_argument("input", nargs="+", help="an image, several images (a photo set), a folder of images, a video, an "
+                                            "OpenPose JSON file or folder, a COCO keypoint-results JSON, or a monocap "
+                                            ".npz of 2D keypoints")
     p.add_argument("-o", "--output", required=True, help="output folder (created; files in it are replaced atomically)")
-    p.add_argument("--method", choices=["auto", "repnet", "kcs", "pca", "pca-periodic", "mean-pose"], default="auto",
-                   help="auto = repnet per frame, refined over the sequence when there are >= 3 frames")
+    p.add_argument("--method", choices=["auto", "repnet", "blazepose", "kcs", "pca", "pca-periodic", "mean-pose"],
+                   default="auto", help="auto = repnet per frame, refined over the sequence when there are >= 3 frames; "
+                   "blazepose = BlazePose's own 3D (world landmarks) from the same detection, a baseline")
+    p.add_argument("--mode", choices=["auto", "sequence", "photos"], default="auto",
+                   help="sequence: frames of one video (tracked, refined over time); photos: unrelated images, each "
+                        "lifted alone; auto: a video, a keypoint file and a folder of numbered frames of one size "
+                        "are sequences, single or several image files and other folders photos")
+    p.add_argument("--fit-2d", choices=["auto", "on", "off"], default="auto",
+                   help="refine each RepNet pose towards its own 2D keeping symmetric bone lengths "
+                        "(monocap.repnet.fit2d); auto = on for photos")
     p.add_argument("--refine", choices=["auto", "on", "off"], default="auto",
                    help="temporal refinement of per-frame RepNet (monocap.refine); auto = on for sequences")
     p.add_argument("--model", help="repnet: model file (default: the shipped model)")
     p.add_argument("--basis", help="pca, pca-periodic: pose basis (walk, run, jump or a file from `monocap basis fit`)")
-    p.add_argument("--focal", type=float, help="focal length in px for the root depth (default: the larger image side)")
-    p.add_argument("--fps", type=float, help="frame rate (default: the video's, else 30)")
+    p.add_argument("--focal", type=positive, help="focal length in px for the root depth (default: the larger image side)")
+    p.add_argument("--fps", type=positive, help="frame rate (default: the video's, else 30)")
     p.add_argument("--render", choices=["auto", "mp4", "gif", "none"], default="auto",
                    help="side-by-side render (needs OpenCV): mp4 for sequences, png for one image")
     p.add_argument("--tracking", choices=["auto", "on", "off"], default="auto",
-                   help="detector tracking between frames (auto: on for videos and folders, off for one image)")
+                   help="detector tracking between frames (auto: on for sequences, off for photos)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
     from .repnet.cli import add_train_parser
@@ -469,31 +486,73 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _os_error_message(command: str, e: OSError) -> str:
+    where = " -> ".join(str(f) for f in (e.filename, e.filename2) if f is not None)
+    why = e.strerror or str(e) or type(e).__name__
+    return f"{command}: {why}" + (f" ({where})" if where else "")
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
-    from .methods.base import InputError
+    """Run one ``monocap`` command; returns the exit status.
+
+    Every failure ends in one stderr line ``monocap: error: ...``: bad input and options (exit 2),
+    file-system errors (exit 2, with the path and the system's reason), running out of memory
+    (exit 2); Ctrl-C prints ``monocap: interrupted`` (exit 130) and SIGTERM ``monocap: terminated``
+    (exit 143).  Both unwind the stack first, so the atomic writers remove their temporary files.
+    """
+    import signal
     argv = sys.argv[1:] if argv is None else argv
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:                 # not the main thread: leave signals alone
+        previous = None
+    command = argv[0] if argv else "monocap"
+    try:
+        # floating-point warnings are not the user's business: results are checked for finiteness
+        # before they are written (save_monocap_npz), and a degenerate input is an InputError
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            return _dispatch(argv)
+    except BrokenPipeError:            # e.g. `monocap skeletons -v | head`
+        try:
+            sys.stderr.close()
+        except OSError:
+            pass
+        return 0
+    except (InputError, ValueError, KeyError) as e:
+        msg = e.args[0] if e.args else str(e)
+        return _fail(str(msg).splitlines()[0] if msg else type(e).__name__)
+    except OSError as e:
+        return _fail(_os_error_message(command, e))
+    except MemoryError:
+        return _fail(f"{command}: out of memory; use a shorter input or a machine with more memory")
+    except KeyboardInterrupt:
+        print("monocap: interrupted", file=sys.stderr)
+        return 130
+    except Terminated:
+        print("monocap: terminated", file=sys.stderr)
+        return 143
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _dispatch(argv: list[str]) -> int:
     ap = build_parser()
     if argv[:1] == ["bench"]:
         args, rest = ap.parse_known_args(argv)
         return cmd_bench(args, rest)
     if argv[:2] == ["train", "supervised"]:
         from .repnet.supervised import main as train_supervised_main
-        try:
-            return train_supervised_main(argv[2:])
-        except InputError as e:
-            return _fail(str(e))
+        return train_supervised_main(argv[2:])
     args = ap.parse_args(argv)
     handlers = {"reconstruct": cmd_reconstruct, "evaluate": cmd_evaluate, "demo": cmd_demo,
                 "skeletons": cmd_skeletons, "basis": cmd_basis, "classify": cmd_classify,
                 "plot": cmd_plot, "train": _cmd_train, "lift": cmd_lift}
-    try:
-        return handlers[args.command](args)
-    except BrokenPipeError:            # e.g. `monocap skeletons -v | head`
-        sys.stderr.close()
-        return 0
-    except (InputError, ValueError, KeyError) as e:
-        msg = e.args[0] if e.args else str(e)
-        return _fail(str(msg).splitlines()[0] if msg else type(e).__name__)
+    return handlers[args.command](args)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ import numpy as np
 from .io.keypoints import BLAZEPOSE33_NAMES, to_coco17
 from .methods.base import InputError
 
-__all__ = ["BlazePoseDetector", "blazepose_to_coco17", "detector_available"]
+__all__ = ["BlazePoseDetector", "blazepose_to_coco17", "blazepose_world_to_h36m17", "detector_available"]
 
 
 def detector_available() -> bool:
@@ -36,6 +36,18 @@ def blazepose_to_coco17(landmarks: np.ndarray, visibility: np.ndarray, min_confi
     return np.where(C[..., None] > 0, P, 0.0), C
 
 
+def blazepose_world_to_h36m17(world33: np.ndarray) -> np.ndarray:
+    """BlazePose's own 3D (``pose_world_landmarks``, ``(..., 33, 3)`` metres, origin between the
+    hips, x right, y down, z away from the camera) -> h36m17 ``(..., 17, 3)`` root-relative, in the
+    camera-aligned frame monocap's lifters use (x right, y down, z away), by the same coco17 ->
+    h36m17 map as the 2D (:func:`monocap.skeleton.convert`)."""
+    from .skeleton import convert
+    W = np.asarray(world33, dtype=np.float64)
+    P, _ = to_coco17(W, np.ones(W.shape[:-1]), BLAZEPOSE33_NAMES)
+    X = convert(P, "coco17", "h36m17")[0]
+    return X - X[..., :1, :]
+
+
 class BlazePoseDetector:
     """One person per image, BlazePose full.
 
@@ -45,7 +57,9 @@ class BlazePoseDetector:
         min_detection_confidence, min_tracking_confidence: MediaPipe's thresholds.
 
     Calling it on an ``(H, W, 3)`` uint8 RGB image returns ``(landmarks (33, 2) px, visibility (33,))``
-    or ``None`` when no person is found.
+    or ``None`` when no person is found; :attr:`last_world` then holds BlazePose's own 3D estimate
+    of that person, ``pose_world_landmarks`` ``(33, 3)`` metres (NaN when there is none), from the
+    same call (:func:`blazepose_world_to_h36m17` maps it to h36m17, ``lift --method blazepose``).
     """
 
     def __init__(self, tracking: bool = True, min_detection_confidence: float = 0.5,
@@ -65,14 +79,18 @@ class BlazePoseDetector:
                                   enable_segmentation=False, min_detection_confidence=min_detection_confidence,
                                   min_tracking_confidence=min_tracking_confidence)
         self.tracking = tracking
+        self.last_world = np.full((33, 3), np.nan)
 
     def __call__(self, image: np.ndarray):
         img = np.ascontiguousarray(image)
         if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
             raise InputError(f"detector: expected an (H, W, 3) uint8 RGB image, got {img.shape} {img.dtype}")
         res = self._pose.process(img)
+        self.last_world = np.full((33, 3), np.nan)
         if res.pose_landmarks is None:
             return None
+        if res.pose_world_landmarks is not None:
+            self.last_world = np.array([[p.x, p.y, p.z] for p in res.pose_world_landmarks.landmark], dtype=np.float64)
         h, w = img.shape[:2]
         lm = res.pose_landmarks.landmark
         P = np.array([[p.x * w, p.y * h] for p in lm], dtype=np.float64)

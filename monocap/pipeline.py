@@ -4,7 +4,8 @@ detect 2D (BlazePose, :mod:`monocap.detect`) or read it (OpenPose / COCO JSON, m
 -> coco17 -> h36m17 (:func:`monocap.skeleton.convert`) -> lift (RepNet per frame, refined over the
 sequence by :mod:`monocap.refine`; or KCS / PCA NRSfM) -> outputs in OUTDIR:
 
-* ``<stem>_2d.npz`` the detected coco17 2D (written before lifting; ``monocap lift`` takes it again);
+* ``<stem>_2d.npz`` the detected coco17 2D (written before lifting; ``monocap lift`` takes it again;
+  not written when no frame had a person: such a run fails and leaves nothing, not even a new OUTDIR);
 * ``<stem>.npz``   monocap npz: h36m17 2D + confidence, ``poses_3d`` root-relative (metres, Y up,
   camera-aligned: x right, y up, z towards the camera), ``root_trajectory`` (T, 3), the raw
   coco17 detections, cameras, per-frame status;
@@ -28,8 +29,6 @@ frame; the refinement smooths it).
 """
 from __future__ import annotations
 
-import csv
-import io
 import json
 import sys
 import time
@@ -64,10 +63,11 @@ class LiftResult:
 
     def filled_poses(self) -> np.ndarray:
         """``poses_cam`` with frames that were not lifted interpolated from their neighbours."""
-        return _interpolate(self.poses_cam)
+        return interpolate_frames(self.poses_cam)
 
 
-def _interpolate(X: np.ndarray) -> np.ndarray:
+def interpolate_frames(X: np.ndarray) -> np.ndarray:
+    """``(T, ...)`` with the non-finite frames linearly interpolated from the finite ones (held at the ends)."""
     X = np.array(X, dtype=np.float64)
     ok = np.isfinite(X).all(axis=tuple(range(1, X.ndim)))
     if ok.all() or not ok.any():
@@ -80,20 +80,22 @@ def _interpolate(X: np.ndarray) -> np.ndarray:
 
 
 def _detect_one(det, fr):
-    """coco17 points, confidence, the 33 raw landmarks and an error message (or None) of one frame."""
+    """coco17 points, confidence, the 33 raw landmarks, BlazePose's 33 world landmarks and an error
+    message (or None) of one frame."""
     from .detect import blazepose_to_coco17
-    p, c, r33 = np.zeros((17, 2)), np.zeros(17), np.full((33, 3), np.nan)
+    p, c, r33, w33 = np.zeros((17, 2)), np.zeros(17), np.full((33, 3), np.nan), np.full((33, 3), np.nan)
     if fr.image is None:
-        return p, c, r33, fr.error or "unreadable"
+        return p, c, r33, w33, fr.error or "unreadable"
     try:
         out = det(fr.image)
     except Exception as e:        # a detector failure on one frame must not stop the run
-        return p, c, r33, f"detector error: {e}"
+        return p, c, r33, w33, f"detector error: {e}"
     if out is None:
-        return p, c, r33, "no person detected"
+        return p, c, r33, w33, "no person detected"
     r33 = np.concatenate([out[0], out[1][:, None]], 1)
+    w33 = np.array(getattr(det, "last_world", w33), dtype=np.float64)
     p, c = blazepose_to_coco17(out[0], out[1])
-    return p, c, r33, None if (c > 0).sum() >= 2 else "fewer than 2 confident joints"
+    return p, c, r33, w33, None if (c > 0).sum() >= 2 else "fewer than 2 confident joints"
 
 
 def detect_frames(source, tracking: bool | None = None, progress: bool = True) -> tuple[Keypoints2D, float]:
@@ -104,7 +106,7 @@ def detect_frames(source, tracking: bool | None = None, progress: bool = True) -
     """
     from .detect import BlazePoseDetector
     tracking = source.kind != "image" if tracking is None else tracking
-    P, C, names, failed, raw33 = [], [], [], {}, []
+    P, C, names, failed, raw33, world33, sizes = [], [], [], {}, [], [], set()
     try:
         from tqdm import tqdm
         bar = tqdm(total=len(source) or None, desc="detecting 2D", unit="frame", disable=not progress, file=sys.stderr)
@@ -115,18 +117,21 @@ def detect_frames(source, tracking: bool | None = None, progress: bool = True) -
     with BlazePoseDetector(tracking=tracking) as det:
         try:
             for fr in source:
-                p, c, r33, err = _detect_one(det, fr)
+                p, c, r33, w33, err = _detect_one(det, fr)
                 if err:
                     failed[fr.index] = err
+                if fr.image is not None:
+                    sizes.add(fr.image.shape[:2])
                 names.append(fr.name)
                 P.append(p)
                 C.append(c)
                 raw33.append(r33)
+                world33.append(w33)
                 if bar is not None:
                     bar.update(1)
         except KeyboardInterrupt:     # keep what was detected: those frames are lifted and written
-            n = min(len(P), len(C), len(names), len(raw33))
-            P, C, names, raw33 = P[:n], C[:n], names[:n], raw33[:n]
+            n = min(len(P), len(C), len(names), len(raw33), len(world33))
+            P, C, names, raw33, world33 = P[:n], C[:n], names[:n], raw33[:n], world33[:n]
             failed = {k: v for k, v in failed.items() if k < n}
             interrupted = n
     if bar is not None:
@@ -134,7 +139,9 @@ def detect_frames(source, tracking: bool | None = None, progress: bool = True) -
     kp = Keypoints2D(np.array(P).reshape(-1, 17, 2), np.array(C).reshape(-1, 17), names, failed, str(source.path),
                      "blazepose33")
     kp.raw = np.array(raw33).reshape(-1, 33, 3)
+    kp.world = np.array(world33).reshape(-1, 33, 3)
     kp.interrupted = interrupted
+    kp.image_sizes = sorted(sizes)
     return kp, time.perf_counter() - t0
 
 
@@ -153,9 +160,37 @@ def read_input_keypoints(path: Path) -> Keypoints2D:
     return read_keypoint_file(path)
 
 
+#: ``--method`` values of ``monocap lift`` beyond :data:`monocap.methods.METHODS`
+PIPELINE_METHODS = ("auto", "blazepose")
+
+
+def _blazepose_reconstruction(kp: Keypoints2D, good: np.ndarray, W: np.ndarray, m: np.ndarray, sk) -> Reconstruction:
+    """BlazePose's own 3D (``pose_world_landmarks`` of the same detection call) as a baseline method,
+    on h36m17 by the 2D's joint map, with the least-squares weak-perspective camera to the 2D."""
+    from .camera import estimate_weak_perspective
+    from .detect import blazepose_world_to_h36m17
+    if kp.world is None:
+        raise InputError(f"{kp.source}: --method blazepose needs BlazePose detections (an image, a folder of images "
+                         f"or a video), not a keypoint file")
+    X = blazepose_world_to_h36m17(kp.world[good])
+    ok = np.isfinite(X).all((1, 2))
+    if not ok.all():
+        raise InputError(f"{kp.source}: BlazePose gave no 3D landmarks for {int((~ok).sum())} detected frame(s)")
+    t0 = time.perf_counter()
+    K, t = estimate_weak_perspective(W[good], X, m[good])
+    return Reconstruction(X, K, t, sk, {"method": "blazepose", "model": "MediaPipe BlazePose full, pose_world_landmarks",
+                                        "runtime_s": time.perf_counter() - t0})
+
+
 def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine: bool | None = None,
-                   refine_config=None, method_options: dict | None = None) -> LiftResult:
-    """Lift one person's 2D keypoints (any built-in skeleton with a map to h36m17) to h36m17 3D."""
+                   refine_config=None, method_options: dict | None = None, fit_2d: bool = False,
+                   fit_2d_config=None) -> LiftResult:
+    """Lift one person's 2D keypoints (any built-in skeleton with a map to h36m17) to h36m17 3D.
+
+    ``refine``: temporal refinement of per-frame RepNet (None: on for >= 3 frames); ``fit_2d``:
+    the single-image refinement of each RepNet pose towards its own 2D
+    (:mod:`monocap.repnet.fit2d`), for photos where no temporal constraint applies.
+    """
     from .methods import METHODS
     sk = get_skeleton("h36m17")
     if kp.skeleton == "h36m17":
@@ -178,8 +213,9 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
                          f"{', '.join(sorted(set(status)))})")
     if method == "auto":
         method = "repnet"
-    if method not in METHODS:
-        raise InputError(f"unknown method {method!r}; choose from auto, {', '.join(sorted(METHODS))}")
+    if method not in METHODS and method not in PIPELINE_METHODS:
+        raise InputError(f"unknown method {method!r}; choose from {', '.join(PIPELINE_METHODS)}, "
+                         f"{', '.join(sorted(METHODS))}")
     if refine is None:
         refine = method == "repnet" and good.sum() >= 3
     timings = {}
@@ -188,24 +224,34 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     kwargs = dict(method_options or {})
     if method == "repnet" and model:
         kwargs["model"] = model
-    if method != "repnet":
+    if method not in ("repnet", "blazepose"):
         if good.sum() < 2:
             raise InputError(f"--method {method} needs a sequence (at least 2 frames with a person); use repnet")
         never = [sk.joints[j] for j in np.flatnonzero((mg > 0).sum(0) == 0)]
         if never:
             raise InputError(f"--method {method} needs every h36m17 joint seen in some frame; never seen: "
                              f"{', '.join(never)}. --method repnet (the default) lifts frames with missing joints")
-    rec: Reconstruction = METHODS[method](Wg, sk, mg, **kwargs)
+    if method == "blazepose":
+        rec = _blazepose_reconstruction(kp, good, W, m, sk)
+    else:
+        rec = METHODS[method](Wg, sk, mg, **kwargs)
     timings["lift_s"] = time.perf_counter() - t0
     if rec.skeleton.joints != sk.joints:
         raise InputError(f"method {method} returned {rec.skeleton.name!r}, expected h36m17")
+    diag = {"method": method, "reprojection_px": rec.diagnostics.get("reprojection_px")}
+    if rec.diagnostics.get("model"):
+        diag["model"] = str(rec.diagnostics["model"])
+    if fit_2d and method == "repnet":
+        t0 = time.perf_counter()
+        rec = _fit_to_own_2d(rec, Wg, mg, sk, fit_2d_config)
+        timings["fit_2d_s"] = time.perf_counter() - t0
+        diag["fit_2d"] = True
     Xc = rec.poses_camera
     Xc = Xc - Xc[:, sk.root:sk.root + 1]
     from .camera import camera_scale
     s, c = camera_scale(rec.cameras), np.asarray(rec.translations, float)
-    diag = {"method": method, "reprojection_px": rec.diagnostics.get("reprojection_px")}
     refined = False
-    if refine and good.sum() >= 3:
+    if refine and good.sum() >= 3 and method != "blazepose":
         from .refine import refine_sequence
         t0 = time.perf_counter()
         # the frames without a person are gaps: refine the lifted frames as one sequence
@@ -221,161 +267,259 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     return LiftResult(sk, W, m, full, S, Cc, status, method, refined, timings, diag)
 
 
-def root_trajectory(res: LiftResult, image_size, focal: float | None) -> np.ndarray:
-    """Root positions ``(T, 3)`` in camera coordinates (metres, y down, z away); see module doc."""
-    S = _interpolate(res.scale[:, None])[:, 0]
-    C = _interpolate(res.centre)
-    if image_size is not None:
-        pp = np.array(image_size, dtype=float) / 2
-        f = float(focal) if focal else float(max(image_size))
+def _fit_to_own_2d(rec: Reconstruction, W: np.ndarray, m: np.ndarray, sk, config=None) -> Reconstruction:
+    """:func:`monocap.repnet.fit2d.fit_to_2d` on a RepNet reconstruction, in its normalised 2D units
+    (root-centred, divided by the camera scale), returned in pixels again."""
+    from .camera import camera_scale
+    from .repnet.fit2d import fit_to_2d
+    s = np.maximum(camera_scale(rec.cameras), 1e-12)
+    K = rec.cameras / s[:, None, None]
+    Wn = (W - rec.translations[:, None]) / s[:, None, None]
+    X, K2 = fit_to_2d(rec.poses_3d, K, Wn, m, sk, config)
+    cams = K2 * s[:, None, None]
+    t = ((W - X @ np.swapaxes(cams, 1, 2)) * (m[..., None] > 0)).sum(1) / np.maximum((m > 0).sum(1), 1)[:, None]
+    return Reconstruction(X, cams, t, rec.skeleton, {**rec.diagnostics, "fit_2d": True})
+
+
+def _numbered(names) -> bool:
+    """True when every name is one common prefix + a frame number (``frame_0001.png``, ``000123.jpg``)."""
+    import re
+    parts = [re.fullmatch(r"(.*?)(\d+)", Path(n).stem) for n in names]
+    return bool(parts) and all(parts) and len({p.group(1) for p in parts}) == 1 and \
+        len({int(p.group(2)) for p in parts}) == len(parts)
+
+
+def _sample_sizes(files, n: int = 5) -> set:
+    """The distinct image sizes of up to ``n`` files spread over ``files`` (decoded with OpenCV)."""
+    from .io.media import require_cv2
+    cv2 = require_cv2()
+    idx = sorted({round(i * (len(files) - 1) / max(n - 1, 1)) for i in range(min(n, len(files)))})
+    sizes = set()
+    for i in idx:
+        img = cv2.imread(str(files[i]), cv2.IMREAD_UNCHANGED)
+        if img is not None:
+            sizes.add(img.shape[:2])
+    return sizes
+
+
+def choose_mode(kind: str, files=(), forced: str = "auto") -> tuple[str, str]:
+    """``("sequence" | "photos", why)`` for an input of ``kind`` (``video``, ``keypoints``, ``image``,
+    ``images`` = a folder, ``photos`` = image files given one by one).
+
+    A sequence is tracked by the detector and refined over time; photos are detected and lifted one
+    by one (no tracking, no smoothing across them).  A folder of images is a sequence when its files
+    are numbered frames (one prefix + a number) of one size, else photos.  ``forced`` overrides.
+    """
+    if forced in ("sequence", "photos"):
+        return forced, f"--mode {forced}"
+    if forced != "auto":
+        raise InputError(f"--mode must be auto, sequence or photos, got {forced!r}")
+    if kind == "video":
+        return "sequence", "a video"
+    if kind == "keypoints":
+        return "sequence", "a keypoint file: its frames are taken as one sequence (--mode photos for unrelated images)"
+    if kind == "image":
+        return "photos", "one image"
+    if kind == "photos":
+        return "photos", f"{len(files)} image files given one by one"
+    if not _numbered([f.name for f in files]):
+        return "photos", "a folder of images whose names are not numbered frames (--mode sequence to track them)"
+    sizes = _sample_sizes(files)
+    if len(sizes) > 1:
+        return "photos", "a folder of numbered images of different sizes, so not frames of one video"
+    return "sequence", "a folder of numbered frames of one size (--mode photos if they are unrelated photos)"
+
+
+def _open_input(inputs: list[Path], mode: str, tracking, progress: bool):
+    """Read or detect the 2D of ``inputs``: ``(kp, kind, frame source or None, detect seconds, mode, why)``."""
+    from .io.media import IMAGE_EXTENSIONS, FrameSource, open_frames
+    if len(inputs) > 1:
+        bad = [str(p) for p in inputs if not (p.is_file() and p.suffix.lower() in IMAGE_EXTENSIONS)]
+        if bad:
+            raise InputError(f"several inputs must all be image files; not one: {bad[0]}"
+                             + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""))
+        src = FrameSource(inputs[0].parent, "images", list(inputs))
+        kind = "photos"
     else:
-        ok = res.confidence > 0
-        v = res.keypoints_2d[ok]
-        pp = (v.min(0) + v.max(0)) / 2 if len(v) else np.zeros(2)
-        f = float(focal) if focal else float(max(np.ptp(v, 0).max() * 2, 1.0)) if len(v) else 1000.0
-    S = np.maximum(S, 1e-9)
-    return np.concatenate([(C - pp) / S[:, None], (f / S)[:, None]], 1)
+        inp = inputs[0]
+        is_keypoints = (inp.is_file() and inp.suffix.lower() in _KEYPOINT_SUFFIXES) or (
+            inp.is_dir() and any(inp.glob("*.json")) and not any(p.suffix.lower() in {".jpg", ".png", ".jpeg"}
+                                                                 for p in inp.iterdir()))
+        if is_keypoints:
+            mode, why = choose_mode("keypoints", forced=mode)
+            return read_input_keypoints(inp), "keypoints", None, None, mode, why
+        src = open_frames(inp)
+        kind = src.kind
+    mode, why = choose_mode(kind, getattr(src, "files", []), mode)
+    if tracking is None:
+        tracking = mode == "sequence"
+    kp, dt = detect_frames(src, tracking=tracking, progress=progress)
+    if mode == "sequence" and why.startswith("a folder") and len(kp.image_sizes or ()) > 1:
+        mode, why = "photos", "a folder of numbered images of different sizes, so not frames of one video"
+    return kp, kind, src, dt, mode, why
 
 
-def _write_json(path, res: LiftResult, world, names, fps, source):
-    from .io.atomic import atomic_write
-    sk = res.skeleton
-    frames = []
-    for t in range(len(world)):
-        lifted = np.isfinite(res.poses_cam[t]).all()
-        frames.append({
-            "index": t, "name": names[t] if t < len(names) else str(t), "status": res.status[t],
-            "joints_3d": {n: np.round(world[t, j], 5).tolist() for j, n in enumerate(sk.joints)} if lifted else None,
-            "joints_2d": {n: [round(float(res.keypoints_2d[t, j, 0]), 2), round(float(res.keypoints_2d[t, j, 1]), 2),
-                              round(float(res.confidence[t, j]), 3)] for j, n in enumerate(sk.joints)},
-        })
-    doc = {"format": "monocap lift 1", "source": str(source), "method": res.method, "refined": res.refined,
-           "skeleton": sk.name, "joints": list(sk.joints), "parents": list(sk.parents), "fps": fps,
-           "units": "metres (3D), pixels (2D)",
-           "coordinates": "camera-aligned, x right, y up, z towards the camera; root motion included",
-           "frames": frames}
-    atomic_write(path, lambda fh: json.dump(doc, fh), text=True)
-
-
-def _write_csv(path, res: LiftResult, world, names):
-    from .io.atomic import atomic_write
-    sk = res.skeleton
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["frame", "name", "status"] + [f"{n}_{a}" for n in sk.joints for a in "xyz"])
-    for t in range(len(world)):
-        lifted = np.isfinite(res.poses_cam[t]).all()
-        vals = [f"{v:.5f}" for v in world[t].reshape(-1)] if lifted else [""] * (3 * sk.num_joints)
-        w.writerow([t, names[t] if t < len(names) else t, res.status[t]] + vals)
-    atomic_write(path, lambda fh: fh.write(buf.getvalue()), text=True)
+def _output_stem(inputs: list[Path]) -> str:
+    if len(inputs) > 1:
+        return "photos"
+    return inputs[0].stem if inputs[0].is_file() else inputs[0].name
 
 
 def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_options: dict | None = None,
-             refine: bool | None = None,
+             refine: bool | None = None, fit_2d: bool | None = None, mode: str = "auto",
              focal: float | None = None, fps: float | None = None, render: str = "auto", tracking=None,
              progress: bool = True, log=print) -> dict:
-    """The whole ``monocap lift`` (see module doc).  Returns the report dict (also in report.json)."""
+    """The whole ``monocap lift`` (see module doc).  Returns the report dict (also in report.json).
+
+    ``input_path``: one path (image, folder, video, keypoint file) or a list of image files (a
+    photo set).  ``mode``: ``auto`` | ``sequence`` | ``photos`` (:func:`choose_mode`); photos are
+    lifted one by one: no tracking, no temporal refinement, no BVH (unrelated poses are no motion),
+    one render PNG per photo.  ``fit_2d``: the per-image refinement towards the 2D
+    (:mod:`monocap.repnet.fit2d`); None = on for photos with RepNet.
+    """
     from .io.atomic import atomic_write
+    inputs = [Path(p) for p in (input_path if isinstance(input_path, (list, tuple)) else [input_path])]
+    if not inputs:
+        raise InputError("no input given")
+    out = Path(outdir)
+    for inp in inputs:
+        if not inp.exists():
+            raise InputError(f"{inp}: no such file or folder")
+        if inp.resolve() == out.resolve():
+            raise InputError(f"-o {out}: is the input folder; give another folder so no input is overwritten")
+    if out.exists() and not out.is_dir():
+        raise InputError(f"-o {out}: exists and is not a folder; give a folder for the outputs")
+    # the folders this run creates, outermost first: removed again if the run writes nothing into them
+    created = [d for d in (out, *out.parents) if not d.exists()][::-1]
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        t_start = time.perf_counter()
+        timings: dict = {}
+        kp, kind, src, dt, mode, why = _open_input(inputs, mode, tracking, progress)
+        if dt is not None:
+            timings["detect_s"] = dt
+        log(f"{', '.join(map(str, inputs[:3]))}{' ...' if len(inputs) > 3 else ''}: lifted as "
+            f"{'a sequence' if mode == 'sequence' else 'photos, one by one'} ({why})")
+        report = _lift_and_write(kp, kind, src, inputs, out, mode=mode, why=why, method=method, model=model,
+                                 method_options=method_options, refine=refine, fit_2d=fit_2d, focal=focal, fps=fps,
+                                 render=render, timings=timings, log=log)
+        timings["total_s"] = time.perf_counter() - t_start
+        report["timings_s"] = {k: round(v, 4) for k, v in timings.items()}
+        report["frames_per_s"] = {k[:-2]: round(report["frames"] / v, 2) for k, v in timings.items() if v > 0}
+        atomic_write(out / "report.json", lambda fh: json.dump(report, fh, indent=1, default=float), text=True)
+        return report
+    except BaseException:
+        # BaseException: Ctrl-C outside detection must not leave an empty folder behind either
+        for d in reversed(created):
+            try:
+                d.rmdir()
+            except OSError:         # not empty (a 2D file, a partial set of outputs): keep it
+                break
+        raise
+
+
+def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, model, method_options, refine, fit_2d,
+                    focal, fps, render, timings, log) -> dict:
+    from .export import root_trajectory, write_csv, write_json
     from .io.bvh import write_bvh
     from .io.npz import save_monocap_npz
     from .kinematics import fit_kinematics
     from .viewer import write_viewer
-    inp = Path(input_path)
-    out = Path(outdir)
-    if not inp.exists():
-        raise InputError(f"{inp}: no such file or folder")
-    if out.exists() and not out.is_dir():
-        raise InputError(f"-o {out}: exists and is not a folder; give a folder for the outputs")
-    if inp.resolve() == out.resolve():
-        raise InputError(f"-o {out}: is the input folder; give another folder so no input is overwritten")
-    out.mkdir(parents=True, exist_ok=True)
-    stem = inp.stem if inp.is_file() else inp.name
-    t_start = time.perf_counter()
-    timings: dict = {}
-    frames_for_render = None
-    image_size = None
-    is_keypoints = (inp.is_file() and inp.suffix.lower() in _KEYPOINT_SUFFIXES) or (
-        inp.is_dir() and any(inp.glob("*.json")) and not any(p.suffix.lower() in {".jpg", ".png", ".jpeg"}
-                                                             for p in inp.iterdir()))
-    if is_keypoints:
-        kp = read_input_keypoints(inp)
-        kind = "keypoints"
-        src_fps = kp.fps
-    else:
-        from .io.media import open_frames
-        src = open_frames(inp)
-        kind = src.kind
-        kp, timings["detect_s"] = detect_frames(src, tracking=tracking, progress=progress)
-        image_size = src.size
-        src_fps = src.fps
-        frames_for_render = src
-    fps = float(fps or src_fps or 30.0)
+    stem = _output_stem(inputs)
+    photos = mode == "photos"
+    image_size = src.size if src is not None else None
+    fps = float(fps or (src.fps if src is not None else kp.fps) or 30.0)
     T = kp.num_frames
     if T == 0:
-        raise InputError(f"{inp}: no frames")
-    if not is_keypoints:
+        raise InputError(f"{inputs[0]}: no frames")
+    if kind != "keypoints" and len(kp.failed) < T:
         # the 2D first, so that it survives whatever happens later (and can be lifted again without
-        # detecting: `monocap lift OUTDIR/<stem>_2d.npz`)
+        # detecting: `monocap lift OUTDIR/<stem>_2d.npz`); not when no frame had a person, which
+        # lift_keypoints rejects below, so such a run writes nothing
         save_monocap_npz(out / f"{stem}_2d.npz", keypoints_2d=kp.keypoints_2d, confidence=kp.confidence,
                          skeleton="coco17", fps=fps, frame_names=np.asarray([str(n) for n in kp.frame_names]),
                          detections_blazepose33=kp.raw)
-        if kp.interrupted is not None:
-            log(f"interrupted after {kp.interrupted} frame(s): lifting and writing those")
-    res = lift_keypoints(kp, method, model=model, refine=refine, method_options=method_options)
+    if kind != "keypoints" and kp.interrupted is not None:
+        log(f"interrupted after {kp.interrupted} frame(s): lifting and writing those")
+    if photos and refine:
+        log("--refine on ignored: photos are lifted one by one (use --mode sequence for frames of one video)")
+    use_fit = (method in ("auto", "repnet")) if fit_2d is None and photos else bool(fit_2d)
+    res = lift_keypoints(kp, method, model=model, refine=False if photos else refine, method_options=method_options,
+                         fit_2d=use_fit)
     timings.update(res.timings)
     t0 = time.perf_counter()
-    cam = res.filled_poses()
+    cam = res.filled_poses() if not photos else np.nan_to_num(res.poses_cam)
     root = root_trajectory(res, image_size, focal)
-    world_cam = cam + root[:, None]
-    world = world_cam * _Y_UP
+    world = (cam + root[:, None]) * _Y_UP
     lifted = np.isfinite(res.poses_cam).all((1, 2))
     status = [s if lifted[t] or s != "ok" else "not lifted" for t, s in enumerate(res.status)]
-    status_out = [s if lifted[t] else f"{s} (interpolated)" for t, s in enumerate(status)]
-    files = {}
+    status_out = [s if lifted[t] else (f"{s} (interpolated)" if not photos else s) for t, s in enumerate(status)]
     extra = {"root_trajectory": root * _Y_UP, "scale_px_per_m": res.scale, "centre_px": res.centre,
              "detections_coco17": kp.keypoints_2d, "detections_confidence": kp.confidence,
              "frame_names": np.asarray([str(n) for n in kp.frame_names]),
-             "frame_status": np.asarray(res.status)}
+             "frame_status": np.asarray(res.status), "lifted": lifted}
     if kp.raw is not None:
         extra["detections_blazepose33"] = kp.raw
-    # the npz validator wants finite poses: store the interpolated ones and a 'lifted' mask
-    extra["lifted"] = lifted
-    files["npz"] = save_monocap_npz(out / f"{stem}.npz", keypoints_2d=res.keypoints_2d, confidence=res.confidence,
-                                    poses_3d=np.nan_to_num(cam * _Y_UP), skeleton=res.skeleton, fps=fps, **extra)
-    _write_json(out / f"{stem}.json", res, world, kp.frame_names, fps, inp)
+    # the npz validator wants finite poses: store the interpolated ones and the 'lifted' mask
+    files = {"npz": save_monocap_npz(out / f"{stem}.npz", keypoints_2d=res.keypoints_2d, confidence=res.confidence,
+                                     poses_3d=np.nan_to_num(cam * _Y_UP), skeleton=res.skeleton, fps=fps, **extra)}
+    write_json(out / f"{stem}.json", res, world, kp.frame_names, fps, inputs[0] if len(inputs) == 1 else inputs)
     files["json"] = out / f"{stem}.json"
-    _write_csv(out / f"{stem}.csv", res, world, kp.frame_names)
+    write_csv(out / f"{stem}.csv", res, world, kp.frame_names)
     files["csv"] = out / f"{stem}.csv"
-    fit = fit_kinematics(world, res.skeleton)
-    files["bvh"] = write_bvh(out / f"{stem}.bvh", fit, fps)
+    notes, fit = [], None
+    if photos and T > 1:
+        notes.append("bvh: not written for photos (unrelated poses are not a motion; --mode sequence for frames)")
+    else:
+        fit = fit_kinematics(world, res.skeleton)
+        files["bvh"] = write_bvh(out / f"{stem}.bvh", fit, fps)
     files["viewer"] = write_viewer(out / f"{stem}_viewer.html", world, res.skeleton, fps=fps, title=stem,
-                                   frame_names=status_out)
+                                   frame_names=[f"{n}: {s}" for n, s in zip(kp.frame_names, status_out)] if photos
+                                   else status_out)
     timings["export_s"] = time.perf_counter() - t0
-    render_note = None
     if render != "none":
         t0 = time.perf_counter()
-        try:
-            suffix = ".png" if T == 1 else (".gif" if render == "gif" else ".mp4")
-            imgs = ((fr.image for fr in frames_for_render) if frames_for_render is not None else (None for _ in range(T)))
-            from .render import render_sequence
-            files["render"] = render_sequence(
-                out / f"{stem}_render{suffix}", imgs, res.keypoints_2d, res.confidence, res.skeleton, cam,
-                res.skeleton, fps=fps, status=status_out, image_size=image_size)
-        except (InputError, OSError, ValueError) as e:
-            render_note = f"render skipped: {e}"
-            log(render_note)
+        note = _render(out, stem, src, res, cam, status_out, fps, image_size, T, photos, render, kp.frame_names, files)
+        if note:
+            notes.append(note)
+            log(note)
         timings["render_s"] = time.perf_counter() - t0
-    timings["total_s"] = time.perf_counter() - t_start
-    failed = {int(t): s for t, s in enumerate(res.status) if s != "ok"}
-    report = {"input": str(inp), "kind": kind, "frames": T, "interrupted_after": kp.interrupted, "lifted": int(lifted.sum()), "failed": failed,
-              "method": res.method, "refined": res.refined, "fps": fps, "image_size": image_size,
-              "timings_s": {k: round(v, 4) for k, v in timings.items()},
-              "frames_per_s": {k[:-2]: round(T / v, 2) for k, v in timings.items() if v > 0},
-              "bvh_fit_error_mm": {"mean": float(fit.fit_error_mm[lifted].mean()) if lifted.any() else None,
-                                   "max": float(fit.fit_error_mm[lifted].max()) if lifted.any() else None},
+    lifted_fit = fit.fit_error_mm[lifted] if fit is not None and lifted.any() else None
+    report = {"input": str(inputs[0]) if len(inputs) == 1 else [str(p) for p in inputs], "kind": kind,
+              "mode": mode, "mode_reason": why, "frames": T, "interrupted_after": kp.interrupted,
+              "lifted": int(lifted.sum()), "failed": {int(t): s for t, s in enumerate(res.status) if s != "ok"},
+              "method": res.method, "model": res.diagnostics.get("model"), "refined": res.refined,
+              "fit_2d": bool(res.diagnostics.get("fit_2d")), "fps": fps, "image_size": image_size,
+              "bvh_fit_error_mm": {"mean": float(lifted_fit.mean()) if lifted_fit is not None else None,
+                                   "max": float(lifted_fit.max()) if lifted_fit is not None else None},
               "diagnostics": {k: v for k, v in res.diagnostics.items() if k != "reprojection_px"},
               "outputs": {k: str(v) for k, v in files.items()}}
-    if render_note:
-        report["render_note"] = render_note
-    atomic_write(out / "report.json", lambda fh: json.dump(report, fh, indent=1, default=float), text=True)
+    if notes:
+        report["notes"] = notes
+        report["render_note"] = next((n for n in notes if n.startswith("render")), None)
     return report
+
+
+def _render(out, stem, src, res, cam, status_out, fps, image_size, T, photos, render, names, files) -> str | None:
+    """The side-by-side render (one PNG per photo in ``<stem>_render/`` for photos); a note when skipped."""
+    from .render import render_sequence
+    try:
+        if photos and T > 1:
+            folder = out / f"{stem}_render"
+            folder.mkdir(exist_ok=True)
+            for t, fr in enumerate(src if src is not None else [None] * T):
+                img = fr.image if fr is not None else None
+                name = Path(str(names[t])).stem if t < len(names) else f"{t:06d}"
+                render_sequence(folder / f"{t:06d}_{name[:60]}.png", iter([img]), res.keypoints_2d[t:t + 1],
+                                res.confidence[t:t + 1], res.skeleton, cam[t:t + 1], res.skeleton, fps=fps,
+                                status=status_out[t:t + 1], image_size=img.shape[1::-1] if img is not None else None)
+            files["render"] = folder
+            return None
+        suffix = ".png" if T == 1 else (".gif" if render == "gif" else ".mp4")
+        imgs = ((fr.image for fr in src) if src is not None else (None for _ in range(T)))
+        files["render"] = render_sequence(out / f"{stem}_render{suffix}", imgs, res.keypoints_2d, res.confidence,
+                                          res.skeleton, cam, res.skeleton, fps=fps, status=status_out,
+                                          image_size=image_size)
+    except (InputError, OSError, ValueError) as e:
+        return f"render skipped: {e}"
+    return None

@@ -13,6 +13,7 @@ from typing import Iterable
 
 import numpy as np
 
+from .io.atomic import _default_mode, atomic_write
 from .io.media import require_cv2
 from .skeleton import Skeleton
 
@@ -104,10 +105,13 @@ def render_sequence(path: str | Path, frames: Iterable[np.ndarray | None], keypo
                 raise ValueError("render: no frames")
             writer.release()
             writer = None
+            with open(tmp, "rb") as fh:        # on disk before the rename, as atomic_write does
+                os.fsync(fh.fileno())
+            # mkstemp makes the file 0600; give the video what every other output gets (atomic_write)
+            os.chmod(tmp, _default_mode(path))
             os.replace(tmp, path)
             tmp = None
         elif suffix == ".png":
-            from .io.atomic import atomic_write
             ok, buf = cv2.imencode(".png", out_frames[0])
             atomic_write(path, lambda fh: fh.write(buf.tobytes()))
         elif suffix == ".gif":
@@ -115,7 +119,6 @@ def render_sequence(path: str | Path, frames: Iterable[np.ndarray | None], keypo
                 from PIL import Image
             except ImportError:
                 raise ValueError("GIF output needs Pillow (pip install pillow); use .mp4") from None
-            from .io.atomic import atomic_write
             ims = [Image.fromarray(cv2.cvtColor(f, cv2.COLOR_BGR2RGB)) for f in out_frames]
             atomic_write(path, lambda fh: ims[0].save(fh, format="GIF", save_all=True, append_images=ims[1:],
                                                       duration=int(1000 / (fps or 10)), loop=0))

@@ -28,12 +28,15 @@ from typing import Sequence
 
 import numpy as np
 
+from .errors import InputError, describe_value
+
 __all__ = [
     "Skeleton",
     "get_skeleton",
     "list_skeletons",
     "skeleton_from_json",
     "load_skeleton_file",
+    "builtin_mismatch",
     "convert",
     "JointMap",
     "get_joint_map",
@@ -362,39 +365,122 @@ def get_skeleton(name: str) -> Skeleton:
     return Skeleton(name=name, rest_pose=_mean_poses().get(name), **defs[name])
 
 
+def _json_list(d: dict, key: str, source: str, default=()) -> list:
+    value = d.get(key, default)
+    if not isinstance(value, (list, tuple, np.ndarray)):
+        raise InputError(f"{source}: {key!r} must be a list, got {describe_value(value)}")
+    return list(value)
+
+
+def _joint_ref(value, where: str, index: dict[str, int], source: str, *, root_ok: bool = False) -> int:
+    """A joint given by index or by name (``None`` or -1 for the root where ``root_ok``)."""
+    if root_ok and value is None:
+        return -1
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        return int(value)
+    if isinstance(value, (float, np.floating)) and float(value).is_integer():
+        return int(value)
+    if isinstance(value, str):
+        if value in index:
+            return index[value]
+        try:                    # "3" was read as index 3 before names were accepted
+            return int(value.strip())
+        except ValueError:
+            raise InputError(f"{source}: {where}: unknown joint name {value!r}; joints: "
+                             f"{', '.join(index)}") from None
+    raise InputError(f"{source}: {where} must be a joint name or index, got {describe_value(value)}")
+
+
+def builtin_mismatch(skeleton: Skeleton) -> str | None:
+    """Why ``skeleton`` may not carry its name, or None.
+
+    A skeleton whose name is a built-in one must have that built-in's joints and parents: every
+    converter (:func:`get_joint_map`, :func:`convert`) and the CLI pick a joint map by name, and
+    would otherwise apply the built-in map to other joints.  Left/right pairs, extra bones and
+    the rest pose may differ (they do not change which joint is which).
+    """
+    defs = _builtin_defs()
+    if skeleton.name not in defs:
+        return None
+    ref_joints, ref_parents = tuple(defs[skeleton.name]["joints"]), tuple(defs[skeleton.name]["parents"])
+    if skeleton.joints == ref_joints and skeleton.parents == ref_parents:
+        return None
+    if len(skeleton.joints) != len(ref_joints):
+        what = f"{len(skeleton.joints)} joints, the built-in has {len(ref_joints)}"
+    elif skeleton.joints != ref_joints:
+        j = next(i for i, (a, b) in enumerate(zip(skeleton.joints, ref_joints)) if a != b)
+        what = f"joint {j} is {skeleton.joints[j]!r}, the built-in's is {ref_joints[j]!r}"
+    else:
+        j = next(i for i, (a, b) in enumerate(zip(skeleton.parents, ref_parents)) if a != b)
+        what = f"joint {j} ({skeleton.joints[j]}) has parent {skeleton.parents[j]}, the built-in's {ref_parents[j]}"
+    return (f"skeleton name {skeleton.name!r} is a built-in skeleton's, but these joints/parents differ "
+            f"from it ({what}); give the custom skeleton another name")
+
+
 def skeleton_from_json(text_or_dict: str | dict, source: str = "skeleton JSON") -> Skeleton:
     """A custom skeleton from ``{"name", "joints", "parents", "left", "right", "extra_bones",
-    "rest_pose"}`` (all but name/joints/parents optional)."""
-    try:
-        d = json.loads(text_or_dict) if isinstance(text_or_dict, str) else dict(text_or_dict)
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{source}: not valid JSON ({e})") from None
+    "rest_pose"}`` (all but name/joints/parents optional).
+
+    ``parents``, ``left``, ``right`` and ``extra_bones`` give joints by index or by name (the
+    root's parent is -1 or null).  A ``name`` of a built-in skeleton is accepted only with that
+    skeleton's joints and parents (:func:`builtin_mismatch`).
+
+    Raises:
+        InputError: (a ValueError) naming ``source``, the key and what was expected.
+    """
+    if isinstance(text_or_dict, str):
+        try:
+            d = json.loads(text_or_dict)
+        except json.JSONDecodeError as e:
+            raise InputError(f"{source}: not valid JSON: {e.msg} at line {e.lineno}, column {e.colno}") from None
+    else:
+        d = text_or_dict
     if not isinstance(d, dict):
-        raise ValueError(f"{source}: expected a JSON object with keys name, joints, parents")
+        raise InputError(f"{source}: expected a JSON object with keys name, joints, parents, got {describe_value(d)}")
     missing = [k for k in ("joints", "parents") if k not in d]
     if missing:
-        raise ValueError(f"{source}: missing key(s) {missing}; need at least 'joints' and 'parents'")
+        raise InputError(f"{source}: missing key(s) {missing}; need at least 'joints' and 'parents'")
+    joints = tuple(str(n) for n in _json_list(d, "joints", source))
+    index = {n: i for i, n in enumerate(joints)}
+    parents = tuple(_joint_ref(v, f"'parents'[{i}]", index, source, root_ok=True)
+                    for i, v in enumerate(_json_list(d, "parents", source)))
+    left, right = (tuple(_joint_ref(v, f"{key!r}[{i}]", index, source)
+                         for i, v in enumerate(_json_list(d, key, source))) for key in ("left", "right"))
+    extra = []
+    for k, b in enumerate(_json_list(d, "extra_bones", source)):
+        if not isinstance(b, (list, tuple, np.ndarray)) or len(b) != 2:
+            raise InputError(f"{source}: 'extra_bones'[{k}] must be a pair of joints, got {describe_value(b)}")
+        extra.append(tuple(_joint_ref(v, f"'extra_bones'[{k}][{m}]", index, source) for m, v in enumerate(b)))
     try:
-        return Skeleton(
-            name=str(d.get("name", "custom")),
-            joints=tuple(str(n) for n in d["joints"]),
-            parents=tuple(int(p) for p in d["parents"]),
-            left=tuple(int(i) for i in d.get("left", ())),
-            right=tuple(int(i) for i in d.get("right", ())),
-            extra_bones=tuple(tuple(int(v) for v in b) for b in d.get("extra_bones", ())),
+        sk = Skeleton(
+            name=str(d.get("name", "custom")), joints=joints, parents=parents, left=left, right=right,
+            extra_bones=tuple(extra),
             rest_pose=None if d.get("rest_pose") is None else np.asarray(d["rest_pose"], dtype=float),
         )
     except (TypeError, ValueError) as e:
-        raise ValueError(f"{source}: {e}") from None
+        raise InputError(f"{source}: {e}") from None
+    why = builtin_mismatch(sk)
+    if why:
+        raise InputError(f"{source}: {why}")
+    return sk
 
 
 def load_skeleton_file(path: str | Path) -> Skeleton:
-    """A custom skeleton from a JSON file (see :func:`skeleton_from_json`)."""
+    """A custom skeleton from a UTF-8 JSON file (see :func:`skeleton_from_json`).
+
+    Raises:
+        InputError: one line naming the file (unreadable, not UTF-8, not JSON, bad content).
+    """
     p = Path(path)
     try:
-        text = p.read_text()
+        data = p.read_bytes()
     except OSError as e:
-        raise ValueError(f"cannot read skeleton file {str(p)!r}: {e.strerror or e}") from None
+        raise InputError(f"cannot read skeleton file {str(p)!r}: {e.strerror or e}") from None
+    try:
+        text = data.decode("utf-8-sig")     # -sig: a BOM from a Windows editor is harmless
+    except UnicodeDecodeError as e:
+        raise InputError(f"{p}: not a UTF-8 JSON skeleton file (byte 0x{data[e.start]:02x} at offset {e.start} "
+                         f"is not UTF-8)") from None
     return skeleton_from_json(text, source=str(p))
 
 
@@ -513,7 +599,8 @@ def _compose(a: JointMap, b: JointMap) -> JointMap:
 
 @lru_cache(maxsize=None)
 def get_joint_map(source: str, target: str) -> JointMap:
-    """The documented mapping from joint set ``source`` to ``target``.
+    """The documented mapping from joint set ``source`` to ``target`` (built-in names; the name of
+    a loaded Skeleton can be passed, since loading refuses a built-in name on other joints).
 
     Available: h36m32->h36m17, mpii16<->h36m17, coco17->h36m17, cmu38->h36m32/h36m17,
     cmu31->h36m17 (via cmu38, end sites not used... see :func:`convert`).
@@ -540,14 +627,32 @@ def get_joint_map(source: str, target: str) -> JointMap:
                    + ", ".join(f"{a}->{b}" for a, b in known))
 
 
-def convert(points: np.ndarray, source: str, target: str,
+def _map_name(skeleton: str | Skeleton, what: str) -> str:
+    """The built-in name a joint map is looked up by.  A :class:`Skeleton` must have its
+    built-in's joints and parents; a name is trusted, because every Skeleton read from a file
+    (:func:`skeleton_from_json`: ``--skeleton-file``, monocap npz, model headers) was checked at
+    load time, so ``skeleton.name`` of a loaded skeleton names its content."""
+    if isinstance(skeleton, Skeleton):
+        why = builtin_mismatch(skeleton)
+        if why:
+            raise KeyError(f"{what}: {why}")
+        return skeleton.name
+    return skeleton
+
+
+def convert(points: np.ndarray, source: str | Skeleton, target: str | Skeleton,
             confidence: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Convert keypoints ``(..., J_src, d)`` between joint sets.
+
+    ``source`` and ``target`` are built-in names or :class:`Skeleton` objects; a Skeleton that
+    carries a built-in name with other joints/parents raises KeyError instead of being converted
+    with the built-in's map (see :func:`builtin_mismatch`).
 
     Returns ``(points (..., J_tgt, d), confidence (..., J_tgt))``.  A target joint that is a mean
     of several source joints gets the minimum of their confidences; a joint the source lacks is
     returned as 0 with confidence 0 (missing).
     """
+    source, target = _map_name(source, "convert source"), _map_name(target, "convert target")
     jm = get_joint_map(source, target)
     points = np.asarray(points, dtype=np.float64)
     J = len(get_skeleton(source).joints)

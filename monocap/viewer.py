@@ -5,10 +5,21 @@ The poses are embedded as JSON; the page draws them on a 2D canvas with its own 
 orbit camera (no WebGL, no library).  After the first frame is drawn the page sets
 ``document.body.dataset.status = "ok"`` and ``dataset.segments`` to the number of bones drawn,
 which the headless-browser test reads; a script error sets ``status`` to ``"error: ..."``.
+
+Every string that comes from the input (title, frame names, skeleton names) is escaped for the place
+it lands: HTML text (:func:`html.escape`) in ``<title>``, and JSON made safe for a ``<script>``
+element (:func:`_json_for_script`) in the data.  A Content-Security-Policy admits only this page's
+one inline script, by its SHA-256, so even an injection that got through could not run: no other
+script, no inline event handler, no network.
 """
 from __future__ import annotations
 
+import base64
+import hashlib
+import html
 import json
+import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +29,12 @@ from .skeleton import Skeleton
 
 __all__ = ["write_viewer"]
 
+# __CSP__, __TITLE__ and __SCRIPT__ are filled in one pass (``_fill``), so text put in for one of
+# them is never searched for another.
 _PAGE = """<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>__TITLE__ - monocap viewer</title>
+<html lang="en"><head><meta charset="utf-8">
+<meta http-equiv="Content-Security-Policy" content="__CSP__">
+<title>__TITLE__ - monocap viewer</title>
 <style>
  body{margin:0;font:14px system-ui,sans-serif;background:#f4f4f4;color:#222}
  #bar{display:flex;gap:10px;align-items:center;padding:8px 12px;background:#fff;border-bottom:1px solid #ddd}
@@ -30,7 +45,11 @@ _PAGE = """<!DOCTYPE html>
 <div id="bar"><button id="play">Pause</button><input id="slider" type="range" min="0" value="0">
 <span id="label"></span><span style="color:#888">drag: orbit, wheel: zoom, space: play/pause</span></div>
 <canvas id="view" width="800" height="600"></canvas>
-<script>
+<script>__SCRIPT__</script></body></html>
+"""
+
+# The page's only script; its exact text (between <script> and </script>) is hashed into the CSP.
+_SCRIPT = """
 window.onerror = function (msg) { document.body.dataset.status = "error: " + msg; };
 const D = __DATA__;
 const cv = document.getElementById("view"), ctx = cv.getContext("2d");
@@ -102,8 +121,37 @@ cv.onwheel = e => { e.preventDefault(); zoom *= Math.exp(-e.deltaY * 0.001); dra
 playBtn.textContent = playing ? "Pause" : "Play";
 draw();
 requestAnimationFrame(tick);
-</script></body></html>
 """
+
+# default-src 'none': no network, images, fonts, frames or other scripts; the one script by hash
+# (no 'unsafe-inline', no 'unsafe-hashes': inline on* attributes never run); inline style only.
+_CSP = "default-src 'none'; script-src '{hash}'; style-src 'unsafe-inline'; base-uri 'none'; form-action 'none'"
+
+# json.dumps leaves <, > and & as they are inside strings, where "</script>" or "<!--" would end or
+# change the <script> element; U+2028/U+2029 (raw only if ensure_ascii is ever turned off) end a
+# line inside a string literal in pre-2019 JavaScript.
+_SCRIPT_UNSAFE = {"<": "\\u003c", ">": "\\u003e", "&": "\\u0026", "\u2028": "\\u2028", "\u2029": "\\u2029"}
+
+
+def _json_for_script(obj) -> str:
+    """``obj`` as a JavaScript expression that is safe inside ``<script>...</script>``.
+
+    After :func:`json.dumps`, ``<``, ``>``, ``&``, U+2028 and U+2029 (which can only occur inside
+    JSON strings) become ``\\uXXXX`` escapes that mean the same character to JavaScript.
+    """
+    text = json.dumps(obj, separators=(",", ":"), allow_nan=False)
+    return text.translate(str.maketrans(_SCRIPT_UNSAFE))
+
+
+def _html_text(s: str, limit: int = 120) -> str:
+    """``s`` as HTML text: one line, at most ``limit`` characters, markup escaped."""
+    s = " ".join(str(s).split())[:limit]                       # also folds U+2028, tabs, newlines
+    s = s.encode("utf-8", "replace").decode("utf-8")           # lone surrogates (undecodable file names) -> '?'
+    return html.escape(s, quote=True)
+
+
+def _fill(template: str, values: dict[str, str]) -> str:
+    return re.sub(r"__([A-Z]+)__", lambda m: values[m.group(1)], template)
 
 
 def write_viewer(path: str | Path, poses: np.ndarray, skeleton: Skeleton, *, fps: float = 30.0,
@@ -115,10 +163,17 @@ def write_viewer(path: str | Path, poses: np.ndarray, skeleton: Skeleton, *, fps
         raise ValueError(f"write_viewer: poses must be (T, {skeleton.num_joints}, 3), got {P.shape}")
     if not y_up:
         P = P * np.array([1.0, -1.0, -1.0])
+    names = [str(n) for n in frame_names] if frame_names is not None else []
+    if names and len(names) != len(P):
+        raise ValueError(f"write_viewer: {len(names)} frame_names for {len(P)} frames")
     P = np.where(np.isfinite(P), P, 0.0)
-    data = {"parents": list(skeleton.parents), "root": int(skeleton.root), "left": list(skeleton.left), "right": list(skeleton.right),
-            "joints": list(skeleton.joints), "fps": float(fps) if fps and fps > 0 else 30.0,
-            "frames": np.round(P, 4).tolist(), "names": [str(n) for n in frame_names] if frame_names is not None else []}
-    title_safe = "".join(ch for ch in str(title) if ch.isalnum() or ch in " ._-")[:80]
-    page = _PAGE.replace("__TITLE__", title_safe).replace("__DATA__", json.dumps(data, separators=(",", ":")))
-    return atomic_write(Path(path), lambda fh: fh.write(page), text=True)
+    fps = float(fps) if fps and math.isfinite(fps) and fps > 0 else 30.0
+    data = {"parents": [int(p) for p in skeleton.parents], "root": int(skeleton.root),
+            "left": [int(j) for j in skeleton.left], "right": [int(j) for j in skeleton.right],
+            "joints": [str(n) for n in skeleton.joints], "fps": fps, "frames": np.round(P, 4).tolist(), "names": names}
+    script = _fill(_SCRIPT, {"DATA": _json_for_script(data)})
+    digest = base64.b64encode(hashlib.sha256(script.encode("utf-8")).digest()).decode("ascii")
+    page = _fill(_PAGE, {"CSP": _CSP.format(hash=f"sha256-{digest}"), "TITLE": _html_text(title), "SCRIPT": script})
+    # bytes, so that no newline translation changes the script the hash was taken of
+    data_bytes = page.encode("utf-8")
+    return atomic_write(Path(path), lambda fh: fh.write(data_bytes))

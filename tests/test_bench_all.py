@@ -113,15 +113,26 @@ def test_report_has_every_section_command_seed_machine_and_runtime():
     assert any(line.startswith("| 5.3 PCK3D: RepNet (SH)") for line in text.splitlines())
 
 
+def test_check_tolerance_is_one_last_digit_or_relative_per_section():
+    from monocap.bench.all import check_tolerance
+    assert check_tolerance("Table 4.1: 3D error", "5.469") == pytest.approx(2e-3 * 5.469)     # 2e-3 relative
+    assert check_tolerance("Table 5.2: PA-MPJPE", "92.2") == pytest.approx(0.1)               # last digit
+    assert check_tolerance("Table 5.2: PA-MPJPE", "92.18") == pytest.approx(0.09218)          # 1e-3 relative
+    assert check_tolerance("Summary", "12", extra=3) == 3
+
+
 def test_check_detects_a_changed_number_and_ignores_timings():
     ref = _report()
     assert compare_reports(ref, ref) == ([], [])
     timing = ref.replace("| 1.56           | 112.18       |", "| 9.99           | 1.00         |")
     assert timing != ref and compare_reports(ref, timing)[0] == []
-    changed = ref.replace("| 24.51  |", "| 24.52  |")
+    # one unit in the last printed digit (a rounding wobble) passes; 0.2 % of 24.51 = 0.049 passes in Table 4.2
+    wobble = ref.replace("| 24.51  |", "| 24.52  |")
+    assert compare_reports(ref, wobble)[0] == []
+    changed = ref.replace("| 24.51  |", "| 24.61  |")
     bad, _ = compare_reports(ref, changed)
-    assert bad and all("24.51 -> 24.52" in b for b in bad)
-    assert compare_reports(ref, changed, tolerance=0.011)[0] == []
+    assert bad and all("reference 24.51, now 24.61" in b for b in bad)
+    assert compare_reports(ref, changed, tolerance=0.11)[0] == []
     gone = ref.replace("| baseline: mean pose    | 64.97  | 59.63 |\n", "")
     bad, _ = compare_reports(ref, gone)
     assert any(b.startswith("missing:") and "baseline: mean pose" in b for b in bad)

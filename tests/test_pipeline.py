@@ -65,7 +65,7 @@ def test_lift_openpose_folder_end_to_end(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["lift", str(tmp_path / "op"), "-o", str(out), "-q", "--render", "none"]) == 0
     msg = capsys.readouterr().out
-    assert "30 frame(s), 29 lifted with repnet + temporal refinement" in msg and "7: no person" in msg
+    assert "30 frame(s) as sequence, 29 lifted with repnet + temporal refinement" in msg and "7: no person" in msg
     rep = json.loads((out / "report.json").read_text())
     assert rep["failed"] == {"7": "no person"} and rep["refined"]
     d = load_monocap_npz(out / "op.npz")
@@ -84,7 +84,7 @@ def test_lift_openpose_folder_end_to_end(tmp_path, capsys):
     m = read_bvh(out / "op.bvh", scale=0.01, include_end_sites=False)
     assert m.poses_3d.shape == (30, 17, 3)
     from monocap.skeleton import get_skeleton
-    from monocap.pipeline import _interpolate
+    from monocap.pipeline import interpolate_frames as _interpolate
     fit = fit_kinematics(_interpolate(world), get_skeleton("h36m17"))
     err = np.linalg.norm(m.poses_3d - fit.positions, axis=-1)[ok] * 1000
     assert err.max() < 1.0
@@ -133,7 +133,15 @@ def test_lift_folder_with_bad_frames_keeps_going(tmp_path):
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     assert rep["frames"] == 4 and rep["lifted"] == 2
     assert rep["failed"]["1"] == "no person detected" and "cannot decode" in rep["failed"]["2"]
-    assert (tmp_path / "out" / "frames_render.mp4").stat().st_size > 0
+    # a, b, c, d are not numbered frames: a photo set, each photo lifted alone, one render each
+    assert rep["mode"] == "photos" and "not numbered" in rep["mode_reason"] and not rep["refined"]
+    assert rep["fit_2d"] and "bvh" not in rep["outputs"]
+    renders = sorted(p.name for p in (tmp_path / "out" / "frames_render").iterdir())
+    assert len(renders) == 4 and renders[0].endswith("_a.png")
+    assert main(["lift", str(d), "-o", str(tmp_path / "seq"), "-q", "--mode", "sequence", "--render", "mp4"]) == 0
+    rep = json.loads((tmp_path / "seq" / "report.json").read_text())
+    assert rep["mode"] == "sequence" and rep["mode_reason"] == "--mode sequence" and rep["refined"] is False
+    assert (tmp_path / "seq" / "frames_render.mp4").stat().st_size > 0
 
 
 @needs_detect
@@ -193,3 +201,214 @@ def test_interrupted_detection_keeps_the_frames_so_far(monkeypatch):
     kp, dt = detect_frames(Source(), progress=False)
     assert kp.interrupted == 6 and kp.num_frames == 6 and kp.failed == {2: "no person detected"}
     assert kp.raw.shape == (6, 33, 3) and np.isnan(kp.raw[2]).all()
+
+
+def test_csv_cells_from_the_input_are_not_formulas(tmp_path):
+    from monocap.export import write_csv as _write_csv
+    from monocap.pipeline import LiftResult
+    from monocap.skeleton import get_skeleton
+    sk = get_skeleton("h36m17")
+    T = 6
+    world = -np.abs(np.random.default_rng(1).normal(size=(T, 17, 3))) - 0.5      # every coordinate negative
+    poses = world.copy()
+    poses[5] = np.nan                                                           # one frame not lifted
+    names = ["=HYPERLINK(\"http://x\",\"y\")", "+1+2", "-2+3+cmd|' /C calc'!A0", "@SUM(A1)", "\tTAB", "\rCR"]
+    status = ["ok", "=1+1", "ok", "-x", "plain", "ok"]
+    res = LiftResult(sk, np.zeros((T, 17, 2)), np.ones((T, 17)), poses, np.ones(T), np.zeros((T, 2)), status,
+                     "repnet", False)
+    _write_csv(tmp_path / "a.csv", res, world, names)
+    with open(tmp_path / "a.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert [r[1] for r in rows[1:]] == ["'" + n for n in names]
+    assert [r[2] for r in rows[1:]] == ["ok", "'=1+1", "ok", "'-x", "plain", "ok"]
+    # what monocap writes itself stays a number, minus sign and all
+    assert rows[1][0] == "0" and rows[1][3].startswith("-") and float(rows[1][3]) == pytest.approx(world[0, 0, 0], abs=1e-5)
+    assert rows[6][3:] == [""] * 51
+
+
+def test_lift_with_hostile_file_names(tmp_path):
+    """File names reach the CSV (frame names), the viewer (title, status) and the JSON as plain text."""
+    folder = tmp_path / "<img src=x onerror=alert(1)>"
+    _openpose_walk(folder, T=10, head=True)
+    for f in sorted(folder.glob("*.json")):          # every frame name a formula
+        f.rename(folder / ("@SUM(1+1)*cmd|'x'!A0 " + f.name))
+    (folder / "script><img src=x onerror=alert(1)>.json").write_text("not json")   # a broken frame, sorted last
+    out = tmp_path / "out"
+    assert main(["lift", str(folder), "-o", str(out), "-q", "--render", "none"]) == 0
+    html = (out / f"{folder.name}_viewer.html").read_text(encoding="utf-8")
+    assert "<img" not in html and html.count("<script") == 1
+    with open(out / f"{folder.name}.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert len(rows) == 12 and all(r[1].startswith("'@SUM(1+1)") for r in rows[1:11])
+    assert rows[11][1] == "script><img src=x onerror=alert(1)>.json" and "not valid JSON" in rows[11][2]
+
+
+def test_lift_where_nobody_is_seen_writes_nothing(tmp_path, capsys):
+    W = np.zeros((5, 17, 2))
+    write_openpose(tmp_path / "empty", W, np.zeros((5, 17)))           # five frames, nobody in any
+    assert main(["lift", str(tmp_path / "empty"), "-o", str(tmp_path / "out"), "-q"]) == 2
+    assert "no frame with a person" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()                             # the folder it made is gone again
+    from monocap.methods.base import InputError
+    from monocap.pipeline import run_lift
+    with pytest.raises(InputError, match="no frame with a person"):
+        run_lift(tmp_path / "empty", tmp_path / "new" / "out", progress=False)
+    assert not (tmp_path / "new").exists()                             # and so are its parents
+    # a folder that was there before is left as it was
+    (tmp_path / "mine").mkdir()
+    assert main(["lift", str(tmp_path / "empty"), "-o", str(tmp_path / "mine"), "-q"]) == 2
+    assert (tmp_path / "mine").is_dir() and not any((tmp_path / "mine").iterdir())
+
+
+def _fake_video(monkeypatch, tmp_path, person_in):
+    """``monocap lift clip.mp4`` on 4 fake frames, a person (fake BlazePose) in the frames ``person_in``."""
+    import monocap.detect as detect
+    import monocap.io.media as media
+    from monocap.io.media import Frame
+    P33 = np.random.default_rng(0).uniform(50, 200, (33, 2))
+
+    class FakeDetector:
+        def __init__(self, tracking=True):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            pass
+
+        def __call__(self, image):
+            return (P33, np.full(33, 0.9)) if image[0, 0, 0] in person_in else None
+
+    class Source:
+        kind, size, fps = "video", (8, 8), 10.0
+
+        def __init__(self, path):
+            self.path = path
+
+        def __len__(self):
+            return 4
+
+        def __iter__(self):
+            for k in range(4):
+                yield Frame(k, f"{k:06d}", np.full((8, 8, 3), k, np.uint8))
+
+    monkeypatch.setattr(detect, "BlazePoseDetector", FakeDetector)
+    monkeypatch.setattr(media, "open_frames", Source)
+    clip = tmp_path / "clip.mp4"
+    clip.write_bytes(b"fake")
+    return clip
+
+
+def test_detection_with_nobody_leaves_no_2d_file(tmp_path, monkeypatch):
+    from monocap.methods.base import InputError
+    from monocap.pipeline import run_lift
+    clip = _fake_video(monkeypatch, tmp_path, person_in=())
+    with pytest.raises(InputError, match="no frame with a person"):
+        run_lift(clip, tmp_path / "out", render="none", progress=False)
+    assert not (tmp_path / "out").exists()
+
+
+def test_detected_2d_survives_a_failed_lift(tmp_path, monkeypatch):
+    import monocap.pipeline as pipeline
+    from monocap.methods.base import InputError
+    clip = _fake_video(monkeypatch, tmp_path, person_in=(1,))
+
+    def fail(*a, **k):
+        raise InputError("lifting failed")
+    monkeypatch.setattr(pipeline, "lift_keypoints", fail)
+    with pytest.raises(InputError, match="lifting failed"):
+        pipeline.run_lift(clip, tmp_path / "out", render="none", progress=False)
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["clip_2d.npz"]
+    d = load_monocap_npz(tmp_path / "out" / "clip_2d.npz")
+    assert (d["confidence"].sum(1) > 0).tolist() == [False, True, False, False]
+
+
+def _render_args(T):
+    from monocap.skeleton import get_skeleton
+    rng = np.random.default_rng(2)
+    return (rng.uniform(20, 200, (T, 17, 2)), np.ones((T, 17)), get_skeleton("coco17"),
+            rng.normal(scale=0.3, size=(T, 17, 3)), get_skeleton("h36m17"))
+
+
+@pytest.mark.skipif(cv2 is None, reason="rendering needs OpenCV (the detect extra)")
+def test_rendered_video_has_the_permissions_of_every_other_output(tmp_path):
+    import os
+    from monocap.render import render_sequence
+    old = os.umask(0o022)
+    try:
+        f = render_sequence(tmp_path / "r.mp4", [None] * 4, *_render_args(4), fps=10)
+        assert f.stat().st_mode & 0o777 == 0o644 and f.stat().st_size > 0
+        os.chmod(f, 0o640)                          # a file that is replaced keeps its mode, as atomic_write's do
+        render_sequence(f, [None] * 4, *_render_args(4), fps=10)
+        assert f.stat().st_mode & 0o777 == 0o640
+        assert [p.name for p in tmp_path.iterdir()] == ["r.mp4"]      # no temporary file left
+    finally:
+        os.umask(old)
+
+
+@pytest.mark.skipif(cv2 is None, reason="rendering needs OpenCV (the detect extra)")
+def test_interrupted_render_leaves_no_file(tmp_path):
+    from monocap.render import render_sequence
+
+    def frames():
+        yield None
+        yield None
+        raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt):
+        render_sequence(tmp_path / "r.mp4", frames(), *_render_args(4), fps=10)
+    assert list(tmp_path.iterdir()) == []
+
+
+# ----------------------------------------------------------------------------- photo sets and sequences
+@pytest.mark.skipif(cv2 is None, reason="needs OpenCV (the detect extra)")
+def test_choose_mode(tmp_path):
+    from monocap.pipeline import choose_mode
+    frames, photos = tmp_path / "frames", tmp_path / "photos"
+    frames.mkdir()
+    photos.mkdir()
+    for k in range(4):
+        cv2.imwrite(str(frames / f"frame_{k:04d}.png"), np.zeros((40, 60, 3), np.uint8))
+        cv2.imwrite(str(photos / f"im{k:05d}.jpg"), np.zeros((40 + 10 * k, 60, 3), np.uint8))
+    files = sorted(frames.iterdir())
+    assert choose_mode("images", files)[0] == "sequence"
+    mode, why = choose_mode("images", sorted(photos.iterdir()))
+    assert mode == "photos" and "different sizes" in why
+    named = [tmp_path / n for n in ("beach.jpg", "party.jpg")]
+    assert choose_mode("images", named)[0] == "photos"
+    assert choose_mode("photos", named)[0] == "photos" and choose_mode("image", named[:1])[0] == "photos"
+    assert choose_mode("video")[0] == "sequence" and choose_mode("keypoints")[0] == "sequence"
+    assert choose_mode("images", files, "photos") == ("photos", "--mode photos")
+    assert choose_mode("video", forced="photos")[0] == "photos"
+
+
+@needs_detect
+def test_lift_several_photos_one_by_one(tmp_path, capsys):
+    img = cv2.imread(str(FIXTURE))
+    a, b = tmp_path / "a.jpg", tmp_path / "b.jpg"
+    cv2.imwrite(str(a), img)
+    cv2.imwrite(str(b), cv2.flip(img, 1))
+    assert main(["lift", str(a), str(b), "-o", str(tmp_path / "out")]) == 0
+    assert "photos, one by one (2 image files given one by one)" in capsys.readouterr().out
+    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert rep["mode"] == "photos" and rep["frames"] == 2 and rep["lifted"] == 2
+    assert not rep["refined"] and rep["fit_2d"] and rep["model"].endswith(".safetensors")
+    assert sorted(p.name for p in (tmp_path / "out" / "photos_render").iterdir()) == ["000000_a.png", "000001_b.png"]
+    assert main(["lift", str(a), str(tmp_path / "nothing.npz"), "-o", str(tmp_path / "o2")]) == 2
+
+
+@needs_detect
+def test_lift_with_blazepose_world_landmarks(tmp_path):
+    from monocap.metrics import symmetry_error
+    from monocap.skeleton import get_skeleton
+    assert main(["lift", str(FIXTURE), "-o", str(tmp_path / "out"), "--method", "blazepose", "-q"]) == 0
+    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert rep["method"] == "blazepose" and "pose_world_landmarks" in rep["model"]
+    d = load_monocap_npz(tmp_path / "out" / "astronaut_256.npz")
+    X = d["poses_3d"][0]
+    sk = get_skeleton("h36m17")
+    assert X[sk.index("Head"), 1] > X[sk.index("Hip"), 1] + 0.3        # Y up: the head 30+ cm above the hip
+    assert np.isfinite(symmetry_error(d["poses_3d"], sk)).all()
+    # keypoint files have no world landmarks
+    _openpose_walk(tmp_path / "op")
+    assert main(["lift", str(tmp_path / "op"), "-o", str(tmp_path / "o2"), "--method", "blazepose", "-q"]) == 2

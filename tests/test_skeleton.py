@@ -7,6 +7,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
+from monocap.errors import InputError
 from monocap.skeleton import (
     H36M17_NAMES,
     Skeleton,
@@ -17,6 +18,7 @@ from monocap.skeleton import (
     get_skeleton,
     kcs_psi,
     list_skeletons,
+    load_skeleton_file,
     poses_from_bones,
     skeleton_from_json,
 )
@@ -326,3 +328,94 @@ def test_unknown_joint_map_and_wrong_shape_raise():
         convert(np.zeros((2, 17, 2)), "mpii16", "h36m17")
     with pytest.raises(ValueError, match="confidence"):
         convert(np.zeros((2, 16, 2)), "mpii16", "h36m17", confidence=np.ones((2, 17)))
+
+
+# ---------------------------------------------------------------------------------- JSON by joint names, files
+def test_json_accepts_joint_names_as_well_as_indices():
+    by_index = _custom()
+    by_name = skeleton_from_json({"name": "forklift", "joints": list(by_index.joints),
+                                  "parents": [None, "base", "base", "l_post", "r_post"],
+                                  "left": ["l_post", 3], "right": ["r_post", "r_tip"],
+                                  "extra_bones": [["l_tip", "r_tip"]]})
+    assert (by_name.parents, by_name.left, by_name.right, by_name.extra_bones) == \
+        (by_index.parents, by_index.left, by_index.right, by_index.extra_bones)
+    # indices written as strings or integral floats still read as before
+    old_style = skeleton_from_json({"joints": ["a", "b", "c"], "parents": ["-1", 0.0, "1"]})
+    assert old_style.parents == (-1, 0, 1)
+
+
+@pytest.mark.parametrize("extra, needle", [
+    ({"left": ["l_post", "l_pst"]}, "'left'[1]: unknown joint name 'l_pst'; joints: base, l_post"),
+    ({"right": ["nope"], "left": [1]}, "'right'[0]: unknown joint name 'nope'"),
+    ({"parents": [-1, "base", "bass", 1, 2]}, "'parents'[2]: unknown joint name 'bass'"),
+    ({"extra_bones": [["l_tip", "rtip"]]}, "'extra_bones'[0][1]: unknown joint name 'rtip'"),
+    ({"extra_bones": [["l_tip"]]}, "'extra_bones'[0] must be a pair of joints, got a list of 1"),
+    ({"extra_bones": [[3, 4.5]]}, "'extra_bones'[0][1] must be a joint name or index, got the number 4.5"),
+    ({"left": [True], "right": [2]}, "'left'[0] must be a joint name or index, got a boolean"),
+    ({"left": "l_post"}, "'left' must be a list, got the string 'l_post'"),
+    ({"joints": "abcde"}, "'joints' must be a list, got the string"),
+])
+def test_json_names_the_key_and_the_unknown_joint(extra, needle):
+    d = {**json.loads(_custom().to_json()), **extra}
+    d.pop("rest_pose")
+    with pytest.raises(InputError) as e:
+        skeleton_from_json(d, source="robot.json")
+    assert str(e.value).startswith("robot.json: ") and needle in str(e.value), str(e.value)
+
+
+def test_skeleton_file_that_is_not_utf8_or_not_json_names_the_file(tmp_path):
+    binary = tmp_path / "skeleton.bin"
+    binary.write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff")
+    with pytest.raises(InputError) as e:
+        load_skeleton_file(binary)
+    # the CLI prints args[0]: it must be the whole message, not the codec name
+    assert e.value.args[0].startswith(f"{binary}: not a UTF-8 JSON skeleton file (byte 0x89 at offset 0")
+    broken = tmp_path / "broken.json"
+    broken.write_text('{\n  "joints": ["a", "b"],\n  "parents": [-1 0]\n}\n')
+    with pytest.raises(InputError) as e:
+        load_skeleton_file(broken)
+    assert e.value.args[0].startswith(f"{broken}: not valid JSON") and "line 3, column 18" in e.value.args[0]
+    with pytest.raises(InputError, match="cannot read skeleton file"):
+        load_skeleton_file(tmp_path / "missing.json")
+    bom = tmp_path / "bom.json"         # as Windows Notepad saves UTF-8
+    bom.write_bytes(b"\xef\xbb\xbf" + _custom().to_json().encode())
+    assert load_skeleton_file(bom).joints == _custom().joints
+
+
+# ---------------------------------------------------------------------------------- identity by content
+def test_custom_skeleton_may_not_reuse_a_builtin_name_with_other_joints_or_parents(tmp_path):
+    ref = get_skeleton("h36m17")
+    renamed = {"name": "h36m17", "joints": [f"j{i}" for i in range(17)], "parents": list(ref.parents)}
+    f = tmp_path / "mine.json"
+    f.write_text(json.dumps(renamed))
+    with pytest.raises(InputError) as e:
+        load_skeleton_file(f)
+    msg = e.value.args[0]
+    assert msg.startswith(str(f)) and "skeleton name 'h36m17' is a built-in skeleton's, but these joints/parents " \
+        "differ from it (joint 0 is 'j0', the built-in's is 'Hip'); give the custom skeleton another name" in msg
+    # same names, other tree: a different skeleton too
+    reparented = json.loads(ref.to_json())
+    reparented["parents"][13] = 8
+    with pytest.raises(InputError, match=r"joint 13 \(LWrist\) has parent 8, the built-in's 12"):
+        skeleton_from_json(reparented)
+    with pytest.raises(InputError, match="5 joints, the built-in has 17"):
+        skeleton_from_json({"name": "coco17", "joints": list("abcde"), "parents": [-1, 0, 0, 1, 2]})
+    # the same joints and parents under the built-in name are fine, with extra bones or other pairs
+    same = skeleton_from_json({"name": "h36m17", "joints": list(ref.joints), "parents": list(ref.parents),
+                               "extra_bones": [["LWrist", "RWrist"]]})
+    assert same.extra_bones == ((13, 16),)
+    renamed["name"] = "my17"
+    assert skeleton_from_json(renamed).name == "my17"
+
+
+def test_convert_refuses_a_skeleton_object_whose_content_differs_from_its_builtin_name():
+    coco = get_skeleton("coco17")
+    W = np.random.default_rng(3).normal(size=(2, 17, 2))
+    # a Skeleton object is converted like its name...
+    np.testing.assert_array_equal(convert(W, coco, "h36m17")[0], convert(W, "coco17", "h36m17")[0])
+    np.testing.assert_array_equal(convert(W, coco, get_skeleton("h36m17"))[0], convert(W, "coco17", "h36m17")[0])
+    # ...unless it only borrows the name: the coco17 map would pick the wrong joints
+    imposter = Skeleton("coco17", tuple(reversed(coco.joints)), coco.parents)
+    with pytest.raises(KeyError) as e:
+        convert(W, imposter, "h36m17")
+    assert "convert source: skeleton name 'coco17' is a built-in skeleton's" in e.value.args[0]

@@ -23,8 +23,9 @@ tables of one invocation share its data loading, which the first one carries).
 
 ``--quick`` runs each module's own quick subset and writes docs/RESULTS_quick.md (and
 ``*_quick.png`` plots).  ``--check`` runs the quick report again into a temporary file and
-compares every number with the committed docs/RESULTS_quick.md: exact (as printed, or within
-``--tolerance``) for every deterministic column; the timing columns (seconds, frames or poses
+compares every number with the committed docs/RESULTS_quick.md, each within one unit of its last
+printed digit or a relative tolerance per section (:data:`CHECK_REL_TOLERANCE`), for every
+deterministic column; the timing columns (seconds, frames or poses
 per second, MiB, "runtime") and free text are not compared.  A number that changed or a row that
 disappeared fails the check (exit 1); new rows are listed but pass.  Every benchmark runs with
 one BLAS / torch thread (``--threads``) and ``--workers 1`` so that the numbers do not depend on
@@ -46,6 +47,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..cliargs import count, non_negative
 from .common import machine_line
 
 __all__ = ["JOBS", "SECTIONS", "Job", "JobResult", "Table", "capture", "compare_reports", "parse_output",
@@ -445,8 +447,36 @@ def parse_report(text: str) -> dict[tuple[str, ...], str]:
     return out
 
 
+#: ``--check``'s relative tolerance per report section (the first word of its ``## `` heading, e.g.
+#: ``"Table 4.1:"``); :data:`CHECK_REL_TOLERANCE_DEFAULT` elsewhere.  On top of it every number may
+#: differ by one unit in its last printed digit: a float that lands on the other side of a
+#: rounding boundary (another BLAS build, another numpy) is not a change.  The iterative
+#: solvers of Table 4.1 / 4.2 (IRLS, L-BFGS, alternations) stop on tolerances, so their last
+#: digits can move with the linear-algebra library; networks run in float32.
+CHECK_REL_TOLERANCE: dict[str, float] = {"Table 4.1:": 2e-3, "Table 4.2:": 2e-3}
+CHECK_REL_TOLERANCE_DEFAULT = 1e-3
+
+
+def _last_digit_unit(s: str) -> float:
+    """One unit in the last printed digit of the number ``s`` (``"5.469"`` -> 0.001, ``"92"`` -> 1)."""
+    body = s.strip().rstrip("%*")
+    if "e" in body.lower():
+        return 0.0
+    return 10.0 ** -len(body.split(".", 1)[1]) if "." in body else 1.0
+
+
+def check_tolerance(section: str, reference: str, extra: float = 0.0) -> float:
+    """The allowed absolute difference of a reported number ``reference`` in ``section``:
+    the largest of one unit in its last printed digit, the section's relative tolerance times the
+    number, and ``extra`` (``--tolerance``)."""
+    rel = next((v for k, v in CHECK_REL_TOLERANCE.items() if section.startswith(k)), CHECK_REL_TOLERANCE_DEFAULT)
+    ref = _num(reference)
+    return max(_last_digit_unit(reference), rel * abs(ref) if ref is not None else 0.0, extra)
+
+
 def compare_reports(reference: str, new: str, tolerance: float = 0.0) -> tuple[list[str], list[str]]:
-    """``(mismatches, additions)`` between two reports' deterministic numbers (module docstring)."""
+    """``(mismatches, additions)`` between two reports' deterministic numbers (module docstring);
+    each number within :func:`check_tolerance` (``tolerance`` = ``--tolerance``) of the reference."""
     ref, cur = parse_report(reference), parse_report(new)
     bad, added = [], []
     for key, v in ref.items():
@@ -455,8 +485,10 @@ def compare_reports(reference: str, new: str, tolerance: float = 0.0) -> tuple[l
         where = " / ".join(k for k in key if k)
         if key not in cur:
             bad.append(f"missing: {where} (was {v})")
-        elif _num(cur[key]) is None or abs(_num(cur[key]) - _num(v)) > tolerance:
-            bad.append(f"changed: {where}: {v} -> {cur[key]}")
+            continue
+        allowed = check_tolerance(key[0], v, tolerance)
+        if _num(cur[key]) is None or abs(_num(cur[key]) - _num(v)) > allowed * (1 + 1e-9):
+            bad.append(f"changed: {where}: reference {v}, now {cur[key]} (allowed difference {allowed:.3g})")
     for key, v in cur.items():
         if key not in ref and not _UNCHECKED.search(key[4]) and _num(v) is not None:
             added.append(f"new: {' / '.join(k for k in key if k)} = {v}")
@@ -592,20 +624,21 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="each benchmark's quick subset -> docs/RESULTS_quick.md")
     ap.add_argument("--check", action="store_true", help="rerun --quick and compare with the committed "
                     "docs/RESULTS_quick.md (or --output); exit 1 on a changed or missing number")
-    ap.add_argument("--tolerance", type=float, default=0.0, help="--check: allowed absolute difference of a "
-                    "deterministic number (default 0: as printed)")
+    ap.add_argument("--tolerance", type=non_negative, default=0.0, help="--check: an absolute difference every "
+                    "number may have on top of the built-in one (one unit in the last printed digit, or the "
+                    "section's relative tolerance, CHECK_REL_TOLERANCE: 2e-3 for Tables 4.1/4.2, else 1e-3)")
     ap.add_argument("--skip-missing-data", action="store_true", help="exit 0 with a note when the shared data "
                     "folder is absent (for CI) instead of failing")
     ap.add_argument("-o", "--output", type=Path, help="report file (default docs/RESULTS.md, with --quick "
                     "docs/RESULTS_quick.md); written atomically")
     ap.add_argument("--plot-dir", type=Path, help="plots (default docs/plots; needs matplotlib)")
     ap.add_argument("--no-plots", action="store_true")
-    ap.add_argument("--workers", type=int, default=1, help="processes of the benchmarks that take --workers "
+    ap.add_argument("--workers", type=count, default=1, help="processes of the benchmarks that take --workers "
                     "(default 1)")
-    ap.add_argument("--paths", type=int, help="camera paths per CMU sequence for bench kcs / pca (default: theirs, "
+    ap.add_argument("--paths", type=count, help="camera paths per CMU sequence for bench kcs / pca (default: theirs, "
                     "the protocol's 20); fewer make the full run shorter and are printed in each section's command")
-    ap.add_argument("--seeds", type=int, help="camera paths per CMU sequence for bench crossdataset (default 20)")
-    ap.add_argument("--threads", type=int, default=1, help="BLAS / torch threads (default 1)")
+    ap.add_argument("--seeds", type=count, help="camera paths per CMU sequence for bench crossdataset (default 20)")
+    ap.add_argument("--threads", type=count, default=1, help="BLAS / torch threads (default 1)")
     ap.add_argument("--model", help="bench repnet --model (default: the shipped model)")
     ap.add_argument("--model-gt", help="bench repnet --model-gt: RepNet+2DGT rows and Table 5.6")
     ap.add_argument("--model-nokcs", help="bench repnet --model-nokcs: RepNet-noKCS rows of Tables 5.2 / 5.5")
@@ -649,5 +682,7 @@ def run(argv: list[str] | None = None) -> int:
     for line in bad:
         print(f"bench all --check: {line}")
     print(f"bench all --check: {len(bad)} mismatch(es), {len(added)} new number(s) against {output} "
-          f"(tolerance {args.tolerance:g}; timing columns not compared)")
+          f"(each number within one unit of its last digit or a relative {CHECK_REL_TOLERANCE_DEFAULT:g} "
+          f"({', '.join(f'{k[:-1]} {v:g}' for k, v in CHECK_REL_TOLERANCE.items())})"
+          + (f", or {args.tolerance:g}" if args.tolerance else "") + "; timing columns not compared)")
     return 1 if bad or rc else 0

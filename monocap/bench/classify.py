@@ -20,6 +20,7 @@ import sys
 
 import numpy as np
 
+from ..cliargs import number, positive
 from ..basis import _hip_pair
 from ..geometry import rotation_y
 from ..skeleton import Skeleton
@@ -85,8 +86,8 @@ def run(argv: list[str] | None = None) -> int:
     from ..skeleton import get_skeleton
     ap = argparse.ArgumentParser(prog="python -m monocap.bench.classify", description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0", help="comma list of camera-path seeds")
-    ap.add_argument("--window", type=int, default=DEFAULT_WINDOW)
-    ap.add_argument("--threshold", type=float, default=DEFAULT_THRESHOLD)
+    ap.add_argument("--window", type=number(int, lo=2), default=DEFAULT_WINDOW)
+    ap.add_argument("--threshold", type=positive, default=DEFAULT_THRESHOLD)
     ap.add_argument("--nonperiodic-basis", default="jump", help="basis of the non-periodic segments (default jump)")
     args = ap.parse_args(argv)
     cmd = "python -m monocap.bench.classify " + " ".join(shlex.quote(a) for a in (argv if argv is not None

@@ -31,10 +31,12 @@ class Sequence3D:
 
 
 def require_data(sub: str) -> Path:
+    """The shared data folder ``sub``; without it, one line ``monocap bench: error: ...`` and exit 2."""
     root = shared_data_dir()
     if root is None or not (root / sub).exists():
-        raise SystemExit(f"benchmark data not found: {sub!r} under the shared data folder "
-                         f"(set MONOCAP_DATA to the folder that holds cmu/ and h36m/)")
+        print(f"monocap bench: error: benchmark data not found: {sub!r} under the shared data folder "
+              f"(set MONOCAP_DATA to the folder that holds cmu/ and h36m/)", file=sys.stderr)
+        raise SystemExit(2)
     return root / sub
 
 

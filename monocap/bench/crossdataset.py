@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cliargs import count
 from ..metrics import mpjpe, pa_mpjpe
 from ..simulate import simulate_observations
 from ..skeleton import (
@@ -206,7 +207,7 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--model-supervised", help="supervised-baseline model (default: the shipped one)")
     ap.add_argument("--quick", action="store_true", help="Human3.6M S9 four actions; 3 walks + 1 sequence per "
                     "CMU class; 2 camera seeds (about 1-2 minutes)")
-    ap.add_argument("--seeds", type=int, default=20, help="camera paths per CMU sequence (seeds 0..N-1)")
+    ap.add_argument("--seeds", type=count, default=20, help="camera paths per CMU sequence (seeds 0..N-1)")
     ap.add_argument("--no-h36m", action="store_true", help="skip the Human3.6M part")
     args = ap.parse_args(argv)
     t_all = time.perf_counter()

@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 
+from ..cliargs import count
 from ..metrics import pa_mpjpe
 from ..methods import reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose
 from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
@@ -85,14 +86,14 @@ def _task(item):
 
 def run(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="monocap bench kcs", description=__doc__.splitlines()[0])
-    ap.add_argument("--paths", type=int, default=20, help="simulated camera paths (seeds 0..N-1) per CMU sequence")
+    ap.add_argument("--paths", type=count, default=20, help="simulated camera paths (seeds 0..N-1) per CMU sequence")
     ap.add_argument("--conditions", default=",".join(DEFAULT_CONDITIONS),
                     help="comma list of: " + ", ".join(CONDITIONS) + f" (default: {', '.join(DEFAULT_CONDITIONS)})")
     ap.add_argument("--methods", default=None, help="comma list of substrings; only rows whose label contains "
                     "one of them (default: all rows)")
     ap.add_argument("--no-h36m", action="store_true", help="skip the Human3.6M columns")
     ap.add_argument("--quick", action="store_true", help="3 walks, 2 paths, clean only, Human3.6M S9 walking only")
-    ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ap.add_argument("--workers", type=count, default=None, help="processes (default: all cores)")
     ap.add_argument("--scaling", action="store_true", help="also time 100 / 1000 / 10000 frames")
     args = ap.parse_args(argv)
     conds = [c.strip() for c in args.conditions.split(",") if c.strip()]

@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from ..cliargs import count, non_negative_count
 from .common import machine_line, print_table, require_data
 
 #: LSP joint order -> BlazePose landmark names (neck: mean of the shoulders; head top: none)
@@ -52,9 +53,9 @@ def run(argv: list[str] | None = None) -> int:
     from ..methods import reconstruct_repnet
     from ..skeleton import convert, get_skeleton
     ap = argparse.ArgumentParser(prog="monocap bench lsp", description=__doc__.splitlines()[0])
-    ap.add_argument("--min-side", type=int, default=0, help="upscale images so the shorter side is at least this "
+    ap.add_argument("--min-side", type=non_negative_count, default=0, help="upscale images so the shorter side is at least this "
                                                           "(0 = as they are)")
-    ap.add_argument("--limit", type=int, default=400)
+    ap.add_argument("--limit", type=count, default=400)
     args = ap.parse_args(argv)
     cmd = "monocap bench lsp " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
     d = require_data("lsp")

@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cliargs import count
 from ..basis import fit_basis
 from ..geometry import procrustes_align
 from ..metrics import pa_mpjpe, thesis_error_e
@@ -320,12 +321,12 @@ def table41(walks, paths: int, workers, test_walks=None) -> None:
 
 def run(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="monocap bench pca", description=__doc__.splitlines()[0])
-    ap.add_argument("--paths", type=int, default=20, help="simulated camera paths (seeds 0..N-1) per sequence")
+    ap.add_argument("--paths", type=count, default=20, help="simulated camera paths (seeds 0..N-1) per sequence")
     ap.add_argument("--conditions", default="clean", help="comma list of: " + ", ".join(CONDITIONS))
     ap.add_argument("--walk-pool", choices=["35", "all"], default="35",
                     help="walk bases from the other subject-35 walks (default) or every other CMU walk")
     ap.add_argument("--quick", action="store_true", help="3 walks, 2 paths, clean only")
-    ap.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    ap.add_argument("--workers", type=count, default=None, help="processes (default: all cores)")
     ap.add_argument("--sweep", action="store_true", help="also PA-MPJPE against k (Fig. 4.8) and beta (Fig. 4.10), "
                     "3 paths")
     ap.add_argument("--plot-dir", type=Path, default=None, help="also save the sweeps as PNG plots there "

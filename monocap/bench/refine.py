@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 
+from ..cliargs import count
 from ..metrics import acceleration_error, pa_mpjpe
 from ..skeleton import bone_lengths
 from ..skeleton import get_skeleton
@@ -72,7 +73,7 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--subjects", default="S9,S11")
     ap.add_argument("--actions", help="comma list of actions (default all)")
     ap.add_argument("--quick", action="store_true", help="S9 Walking/Directions/Posing/Photo only")
-    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--workers", type=count, default=None)
     for k, v in RefineConfig().__dict__.items():
         ap.add_argument("--" + k.replace("_", "-"), type=type(v) if not isinstance(v, bool) else int, default=v)
     args = ap.parse_args(argv)

@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
+from ..cliargs import non_negative_count
 from ..metrics import mpjpe, pa_mpjpe, pck3d, symmetry_error
 from ..skeleton import get_skeleton
 from .common import machine_line, print_table, require_data
@@ -108,7 +110,10 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--model-nokcs", help="model trained without the KCS layer (RepNet-noKCS rows, Table 5.5)")
     ap.add_argument("--quick", action="store_true", help="S9, four actions only")
     ap.add_argument("--noise", default="5,10,15,20", help="Table 5.6 noise levels, px")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the Table 5.6 noise")
+    ap.add_argument("--seed", type=non_negative_count, default=0, help="seed of the Table 5.6 noise")
+    ap.add_argument("--rotations", default="0,45,90,180", help="in-plane rotations of the 2D input (degrees) for "
+                    "the rotation table ('' = none)")
+    ap.add_argument("--supervised", help="supervised baseline model for the rotation table (default: the shipped one)")
     args = ap.parse_args(argv)
     t_all = time.perf_counter()
     print(machine_line())
@@ -194,9 +199,42 @@ def run(argv: list[str] | None = None) -> int:
         print(f"SH model on the S9 sequences with misaligned ground truth ({', '.join(BAD_S9)}): "
               f"{res_sh['pa'][bad].mean():.2f} mm vs {res_sh['pa'][~bad].mean():.2f} mm on the other frames "
               f"(kept in every number above)")
+    angles = [float(a) for a in args.rotations.split(",") if a.strip()]
+    if angles:
+        from .crossdataset import default_supervised_path
+        lifters = {"RepNet (SH)": sh}
+        sup = args.supervised or default_supervised_path()
+        if Path(sup).is_file():
+            lifters["supervised baseline (SH)"] = load_lifter(sup)
+        rotation_table(ts, lifters, angles, seed=args.seed)
     _throughput(sh, ts.sh2d, ts.shm)
     print(f"\nbench repnet: {time.perf_counter() - t_all:.0f} s wall")
     return 0
+
+
+def rotate_about_root(W: np.ndarray, degrees: float, root: int = 0) -> np.ndarray:
+    """2D poses ``(N, J, 2)`` rotated in the image plane by ``degrees`` about each pose's root."""
+    a = np.deg2rad(degrees)
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    c = W[:, root:root + 1]
+    return (W - c) @ R.T + c
+
+
+def rotation_table(ts: _TestSet, lifters: dict, angles, *, n: int = 20000, seed: int = 0) -> None:
+    """PA-MPJPE of each lifter on the same ``n`` random test frames with the SH 2D rotated in the
+    image plane (PA-MPJPE cannot see that rotation, so an ideal lifter's error does not change)."""
+    idx = np.sort(np.random.default_rng(seed).choice(len(ts.gt), size=min(n, len(ts.gt)), replace=False))
+    ej = ts.eval_joints
+    rows = []
+    for label, lifter in lifters.items():
+        errs = []
+        for a in angles:
+            X = lifter.lift(rotate_about_root(ts.sh2d[idx], a, ts.skeleton.root), ts.shm[idx])[0]
+            errs.append(float(pa_mpjpe(X[:, ej], ts.gt[idx][:, ej]).mean()))
+        upright = errs[angles.index(0.0)] if 0.0 in angles else errs[0]
+        rows.append([label, *errs, max(errs) / upright])
+    print_table(f"In-plane rotation of the 2D input: PA-MPJPE (mm), {len(idx)} random frames (seed {seed})",
+                ["model"] + [f"{a:g} deg" for a in angles] + ["worst / upright"], rows)
 
 
 def _throughput(lifter, W, m) -> None:

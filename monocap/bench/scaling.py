@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cliargs import count, non_negative_count, positive
 from .common import machine_line, print_table
 
 __all__ = ["BATCHES", "FRAMES", "batch_table", "measure", "plot_scaling", "print_scaling", "run", "scaling_table",
@@ -248,10 +249,10 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--batches", default=",".join(map(str, BATCHES)), help="repnet batch sizes ('' = none)")
     ap.add_argument("--quick", action="store_true", help=f"frames {QUICK_FRAMES}, repnet batches {QUICK_BATCHES}, "
                     "no caps (so that the rows do not depend on the machine's speed)")
-    ap.add_argument("--seed", type=int, default=0, help="camera-path seed")
-    ap.add_argument("--threads", type=int, default=1, help="BLAS / torch threads of each measurement")
-    ap.add_argument("--cap", type=float, default=240.0, help="skip a size whose extrapolated runtime exceeds this (s)")
-    ap.add_argument("--cap-mib", type=float, default=4096.0, help="skip a size whose extrapolated memory increment "
+    ap.add_argument("--seed", type=non_negative_count, default=0, help="camera-path seed")
+    ap.add_argument("--threads", type=count, default=1, help="BLAS / torch threads of each measurement")
+    ap.add_argument("--cap", type=positive, default=240.0, help="skip a size whose extrapolated runtime exceeds this (s)")
+    ap.add_argument("--cap-mib", type=positive, default=4096.0, help="skip a size whose extrapolated memory increment "
                     "exceeds this (MiB)")
     ap.add_argument("--plot", type=Path, default=None, help="also write the log-log plot (PNG, needs matplotlib)")
     ap.add_argument("--child", help=argparse.SUPPRESS)

@@ -22,6 +22,7 @@ opening one cannot run code.  Writes go through :func:`monocap.io.atomic.atomic_
 """
 from __future__ import annotations
 
+import math
 import os
 import zipfile
 import zlib
@@ -31,7 +32,13 @@ from typing import Any
 import numpy as np
 
 from ..methods.base import InputError
-from ..skeleton import Skeleton, get_skeleton, list_skeletons, resolve_skeleton
+from ..skeleton import (
+    Skeleton,
+    builtin_mismatch,
+    get_skeleton,
+    list_skeletons,
+    resolve_skeleton,
+)
 from .atomic import atomic_write
 
 __all__ = ["save_monocap_npz", "load_monocap_npz", "STANDARD_KEYS"]
@@ -56,6 +63,9 @@ def _same_as_builtin(sk: Skeleton) -> bool:
 def _skeleton_string(skeleton: Skeleton | str, where: str) -> tuple[str, Skeleton]:
     """``(text to store, resolved Skeleton)``: a built-in name when it is one, else JSON."""
     if isinstance(skeleton, Skeleton):
+        why = builtin_mismatch(skeleton)
+        if why:     # it would be stored as JSON that load_monocap_npz refuses
+            raise InputError(f"{where}: {why}")
         return (skeleton.name if _same_as_builtin(skeleton) else skeleton.to_json()), skeleton
     if isinstance(skeleton, str):
         return skeleton.strip(), _resolve(skeleton, where)
@@ -187,6 +197,51 @@ def save_monocap_npz(path: str | os.PathLike, *, keypoints_2d: np.ndarray | None
     return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
 
 
+#: The largest array :func:`load_monocap_npz` allocates (a monocap file of 8 GiB would hold
+#: ~30 million frames of 17 joints in float64, far more than any sequence).
+MAX_ARRAY_BYTES = 8 << 30
+#: Deflate never expands data more than 1032:1, so a deflated member cannot hold more.
+_DEFLATE_MAX_RATIO = 1032
+
+
+def _check_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, key: str, where: str) -> None:
+    """Refuse a member before numpy allocates it: an object dtype (needs pickle), or a header whose
+    shape needs more bytes than the member can hold or than :data:`MAX_ARRAY_BYTES`."""
+    fmt = np.lib.format
+    with zf.open(info) as fh:
+        if fh.read(len(fmt.MAGIC_PREFIX)) != fmt.MAGIC_PREFIX:
+            return      # not a .npy member; np.load returns its bytes (bounded by the member)
+        fh.seek(0)
+        try:
+            version = fmt.read_magic(fh)
+            if version == (1, 0):
+                shape, _, dtype = fmt.read_array_header_1_0(fh)
+            elif version == (2, 0):
+                shape, _, dtype = fmt.read_array_header_2_0(fh)
+            else:       # 3.0 (utf-8 field names) has no public reader; np.load checks it itself
+                return
+        except (ValueError, EOFError) as e:
+            raise InputError(f"{where}: array {key!r} is damaged (bad .npy header: {e})".splitlines()[0]) from None
+        data_start = fh.tell()
+    if dtype.hasobject:
+        raise InputError(f"{where}: array {key!r} holds pickled Python objects (dtype {dtype}); monocap files "
+                         f"never do, so it is not read (allow_pickle=False)")
+    nbytes = math.prod(shape) * dtype.itemsize
+    if info.compress_type == zipfile.ZIP_STORED:
+        room = min(info.file_size, info.compress_size)
+    elif info.compress_type == zipfile.ZIP_DEFLATED:
+        room = min(info.file_size, info.compress_size * _DEFLATE_MAX_RATIO + 1024)
+    else:
+        room = info.file_size
+    room -= data_start
+    if nbytes > room:
+        raise InputError(f"{where}: array {key!r} claims shape {shape} of {dtype} ({nbytes:,} bytes) but its "
+                         f"member holds at most {max(room, 0):,} bytes; the file is damaged or forged")
+    if nbytes > MAX_ARRAY_BYTES:
+        raise InputError(f"{where}: array {key!r} claims shape {shape} of {dtype} ({nbytes / 2**30:.1f} GiB), "
+                         f"more than the {MAX_ARRAY_BYTES >> 30} GiB a monocap file may hold")
+
+
 def _read_arrays(path: Path) -> dict[str, np.ndarray]:
     """Every array of the archive at ``path`` (allow_pickle=False); InputError naming the file."""
     where = str(path)
@@ -200,14 +255,22 @@ def _read_arrays(path: Path) -> dict[str, np.ndarray]:
         raise InputError(f"{where}: permission denied") from None
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as e:
         # np.load reports a file that is neither .npy nor .npz as "pickled data"; say what it means.
-        raise InputError(f"{where}: not a readable .npz archive ({type(e).__name__})") from None
+        why = "not a zip archive" if isinstance(e, (ValueError, zipfile.BadZipFile)) else \
+            ("truncated or corrupt" if isinstance(e, (EOFError, zlib.error)) else (getattr(e, "strerror", None) or type(e).__name__))
+        raise InputError(f"{where}: not a readable .npz archive ({why}); give a monocap .npz (see the README, "
+                         f"'monocap reconstruct')") from None
     if not isinstance(z, np.lib.npyio.NpzFile):
         raise InputError(f"{where}: is a single .npy array, not a monocap .npz archive")
     raw: dict[str, np.ndarray] = {}
     with z:
-        for key in z.files:
+        for info in z.zip.infolist():
+            # np.load names a member "x.npy" as "x" (NpzFile.files)
+            key = info.filename.removesuffix(".npy")
             try:
+                _check_member(z.zip, info, key, where)
                 raw[key] = z[key]
+            except InputError:
+                raise
             except ValueError as e:
                 if "pickle" in str(e).lower():
                     raise InputError(f"{where}: array {key!r} holds pickled Python objects; monocap files "

@@ -20,14 +20,18 @@ METHODS = {
 }
 
 
-def _register_auto():
-    # monocap.classify builds on methods.pca, so it is imported after it
-    from ..classify import reconstruct_pca_auto
-    METHODS["pca-auto"] = reconstruct_pca_auto
-    return reconstruct_pca_auto
+def reconstruct_pca_auto(keypoints_2d, skeleton, confidence=None, **options):
+    """Sec. 4.1.6.9: :func:`monocap.classify.reconstruct_pca_auto` (periodic / non-periodic segments).
+
+    ``monocap.classify`` builds on this package, so it is imported when the method is called, not
+    when the package is: importing ``monocap.classify`` first must not run into a half-initialised
+    ``monocap.methods``.
+    """
+    from ..classify import reconstruct_pca_auto as fn
+    return fn(keypoints_2d, skeleton, confidence, **options)
 
 
-reconstruct_pca_auto = _register_auto()
+METHODS["pca-auto"] = reconstruct_pca_auto
 
 __all__ = ["InputError", "Reconstruction", "check_observations", "reconstruct_kcs", "reconstruct_mean_pose",
            "reconstruct_mean_depth", "reconstruct_pca",

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import InputError
 from ..skeleton import Skeleton
 
 __all__ = ["Reconstruction", "check_observations", "InputError", "single_blas_thread"]
@@ -32,10 +33,6 @@ def single_blas_thread(fn):
         with threadpool_limits(limits=1, user_api="blas"):
             return fn(*args, **kwargs)
     return wrapper
-
-
-class InputError(ValueError):
-    """Bad user input (shape, NaN, missing joints, ...); the message says what to do."""
 
 
 @dataclass
@@ -110,4 +107,10 @@ def check_observations(keypoints_2d, skeleton: Skeleton, confidence=None, *, min
     few = np.flatnonzero((m > 0).sum(1) < 2)
     if few.size == W.shape[0]:
         raise InputError(f"{name}: every frame has fewer than 2 visible joints")
+    vis = m > 0
+    n = np.maximum(vis.sum(1), 1)[:, None]
+    centre = (W * vis[..., None]).sum(1) / n
+    spread = (((W - centre[:, None]) ** 2).sum(-1) * vis).sum(1)
+    if not (spread > 1e-18 * max(float(np.abs(W).max()), 1.0) ** 2).any():
+        raise InputError(f"{name}: in every frame the visible joints lie on one point; there is no pose to lift")
     return W, m

@@ -296,7 +296,10 @@ def _finish(W, m, X, K, skeleton: Skeleton, method: str, t0: float, options: dic
     t = ((W - X @ np.swapaxes(K, 1, 2)) * wm).sum(1) / np.maximum(m.sum(1), 1e-12)[:, None]
     r = ((weak_perspective_project(X, K, t) - W) ** 2).sum(-1)
     rms = float(np.sqrt((r * m).sum() / max(m.sum(), 1e-12)))
-    diagnostics = {"method": method, "reprojection_px": rms, "mirrored": flipped,
+    # reprojection_px is a list in every method's diagnostics (its last entry the final RMS)
+    history = [float(v) for v in diag.pop("reprojection_history", [])]
+    diagnostics = {"method": method, "reprojection_px": history[:-1] + [rms] if history else [rms],
+                   "mirrored": flipped,
                    "runtime_s": time.perf_counter() - t0, "options": options, **diag}
     return Reconstruction(poses_3d=X, cameras=K, translations=t, skeleton=skeleton, diagnostics=diagnostics)
 
@@ -336,8 +339,8 @@ def reconstruct_bregler(keypoints_2d, skeleton: Skeleton, confidence=None, *, k:
             2001: cameras, coefficients, basis); 0 = the 2000 paper alone.
         impute_rank: rank of the low-rank imputation of missing entries (module docstring).
     Returns:
-        :class:`Reconstruction`; diagnostics ``reprojection_px`` (final RMS), ``reprojection_history``
-        (after the factorisation and each refinement), ``iterations``, ``mirrored``, ``runtime_s``.
+        :class:`Reconstruction`; diagnostics ``reprojection_px`` (RMS px after the factorisation and
+        each refinement; the last entry is the final one), ``iterations``, ``mirrored``, ``runtime_s``.
     """
     t0 = time.perf_counter()
     W, m = check_observations(keypoints_2d, skeleton, confidence)
@@ -397,7 +400,7 @@ def reconstruct_akhter_dct(keypoints_2d, skeleton: Skeleton, confidence=None, *,
             third of a second at 30 Hz).
         impute_rank: rank of the low-rank imputation of missing entries.
     Returns:
-        :class:`Reconstruction` (diagnostics: ``reprojection_px``, ``k``, ``mirrored``, ``runtime_s``).
+        :class:`Reconstruction` (diagnostics: ``reprojection_px`` (a one-entry list, the final RMS), ``k``, ``mirrored``, ``runtime_s``).
     """
     t0 = time.perf_counter()
     W, m = check_observations(keypoints_2d, skeleton, confidence)
@@ -433,7 +436,7 @@ def reconstruct_dai(keypoints_2d, skeleton: Skeleton, confidence=None, *, k: int
         impute_passes: with missing entries, run the method this many times, each later pass
             with the missing entries filled by the previous pass's reprojection.
     Returns:
-        :class:`Reconstruction` (diagnostics: ``reprojection_px``, ``rank`` of ``S^`` before the
+        :class:`Reconstruction` (diagnostics: ``reprojection_px`` (a one-entry list), ``rank`` of ``S^`` before the
         final projection, ``iterations``, ``mirrored``, ``runtime_s``).
     """
     t0 = time.perf_counter()

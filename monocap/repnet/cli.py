@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..cliargs import check_output, count, fraction, non_negative, non_negative_count, number, positive
 from ..methods.base import InputError
 
 __all__ = ["add_train_parser", "cmd_train"]
@@ -33,32 +34,39 @@ def add_train_parser(sub) -> None:
     src.add_argument("--data-2d", nargs="+", help="monocap .npz files with keypoints_2d (+ confidence)")
     q.add_argument("-o", "--output", required=True, help="model file (.safetensors, written atomically)")
     q.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
-    q.add_argument("--epochs", type=float, default=20.0, help="passes over the 2D poses")
-    q.add_argument("--max-minutes", type=float, help="stop (and save) after this much training time")
-    q.add_argument("--batch-size", type=int, default=32)
-    q.add_argument("--lr", type=float, default=1e-4)
+    q.add_argument("--epochs", type=positive, default=20.0, help="passes over the 2D poses")
+    q.add_argument("--max-minutes", type=positive, help="stop (and save) after this much training time")
+    q.add_argument("--batch-size", type=number(int, lo=2), default=32)
+    q.add_argument("--lr", type=positive, default=1e-4)
     q.add_argument("--lr-decay-epochs", default="5,10,15", help="divide the learning rate by 10 after these epochs")
-    q.add_argument("--critic-steps", type=int, default=1, help="critic updates per generator update")
+    q.add_argument("--critic-steps", type=count, default=1, help="critic updates per generator update")
     q.add_argument("--no-kcs", action="store_true", help="critic without the KCS path (thesis ablation)")
     q.add_argument("--architecture", choices=["released", "thesis"], default="released",
                    help="shared residual block (author's code) or separate branches (thesis text)")
-    q.add_argument("--kcs-hidden", type=int, default=100, help="width of the layers after the KCS layer")
-    q.add_argument("--pose-scale", type=float, default=1.0, help="3D poses enter the networks in metres x this")
+    q.add_argument("--kcs-hidden", type=count, default=100, help="width of the layers after the KCS layer")
+    q.add_argument("--pose-scale", type=positive, default=1.0, help="3D poses enter the networks in metres x this")
     q.add_argument("--norm", choices=["l1", "fro"], default="l1", help="loss norm: released code's L1 or the "
                    "thesis's Frobenius norm")
     q.add_argument("--joint-weights", choices=["released", "uniform"], default="released",
                    help="2D-loss weights: 0.1 for Neck/Nose and Head (released code) or uniform")
-    q.add_argument("--dropout", type=float, default=0.2, help="fraction of 2D samples with random joints dropped")
-    q.add_argument("--seed", type=int, default=0)
-    q.add_argument("--threads", type=int, help="torch CPU threads (default: torch's)")
-    q.add_argument("--val-every", type=int, default=1000, help="steps between validation lines in the log")
-    q.add_argument("--checkpoint-every", type=int, default=2000, help="steps between checkpoints")
+    q.add_argument("--dropout", type=fraction, default=0.2, help="fraction of 2D samples with random joints dropped")
+    q.add_argument("--upright", action="store_true",
+                   help="turn each 2D input upright (torso up) before the network and the camera back after: "
+                        "exact invariance to in-plane rotation of the image")
+    q.add_argument("--mirror", action="store_true",
+                   help="mirror half of every 2D and 3D batch left-right (data augmentation)")
+    q.add_argument("--w-sym", type=non_negative, default=0.0,
+                   help="weight of a generator loss on left/right bone-length differences (0 = the thesis's losses)")
+    q.add_argument("--seed", type=non_negative_count, default=0)
+    q.add_argument("--threads", type=count, help="torch CPU threads (default: torch's)")
+    q.add_argument("--val-every", type=count, default=1000, help="steps between validation lines in the log")
+    q.add_argument("--checkpoint-every", type=count, default=2000, help="steps between checkpoints")
     q.add_argument("--float32", action="store_true", help="store float32 weights (default float16)")
     q.add_argument("--log", help="also append the log lines to this file")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _npz_training_set(files_3d, files_2d, seed):
+def _npz_training_set(files_3d, files_2d, seed, upright=False):
     from ..io.npz import load_monocap_npz
     from ..skeleton import convert, get_skeleton
     from .data import make_training_set
@@ -78,7 +86,7 @@ def _npz_training_set(files_3d, files_2d, seed):
             w, c = convert(w, d["skeleton"].name, sk.name, c)
         W.append(w)
         V.append(np.ones(w.shape[:2]) if c is None else c)
-    return make_training_set(np.concatenate(P), np.concatenate(W), np.concatenate(V), sk, seed=seed,
+    return make_training_set(np.concatenate(P), np.concatenate(W), np.concatenate(V), sk, seed=seed, upright=upright,
                              description=f"{len(files_3d)} 3D file(s), {len(files_2d)} 2D file(s)")
 
 
@@ -93,19 +101,19 @@ def cmd_train(args) -> int:
     from .train import TrainConfig, train_repnet
 
     out = Path(args.output)
-    if not out.parent.exists():
-        raise InputError(f"output folder {str(out.parent)!r} does not exist")
+    if not (out.exists() and args.resume):
+        check_output(args.output)
     if out.exists() and not args.resume:
         raise InputError(f"{out} exists; choose another name or pass --resume to continue its checkpoint "
                          f"(models are never overwritten)")
     t0 = time.perf_counter()
     if args.h36m:
         subjects = tuple(s.strip() for s in args.subjects.split(",") if s.strip())
-        ts = h36m_training_set(args.h36m, subjects, args.input_2d, seed=args.seed)
+        ts = h36m_training_set(args.h36m, subjects, args.input_2d, seed=args.seed, upright=args.upright)
         data_info = {"dataset": "Human3.6M", "subjects": list(subjects), "input_2d": args.input_2d,
                      "licence": "Human3.6M: research-only, non-commercial (vision.imar.ro/human3.6m)"}
     elif args.data_3d and args.data_2d:
-        ts = _npz_training_set(args.data_3d, args.data_2d, args.seed)
+        ts = _npz_training_set(args.data_3d, args.data_2d, args.seed, args.upright)
         data_info = {"dataset": "files", "data_3d": [Path(f).name for f in args.data_3d],
                      "data_2d": [Path(f).name for f in args.data_2d]}
     else:
@@ -121,11 +129,12 @@ def cmd_train(args) -> int:
     log(f"data: {ts.description}; ignored joints {list(ts.ignored_joints)} ({time.perf_counter() - t0:.1f} s)")
     sk = get_skeleton("h36m17")
     mcfg = RepNetConfig(num_joints=sk.num_joints, architecture=args.architecture, kcs=not args.no_kcs,
-                        kcs_hidden=args.kcs_hidden, pose_scale=args.pose_scale)
+                        kcs_hidden=args.kcs_hidden, pose_scale=args.pose_scale,
+                        upright=args.upright)
     decay = tuple(float(x) for x in args.lr_decay_epochs.split(",") if x.strip())
     tcfg = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, lr_decay_epochs=decay,
                        critic_steps=args.critic_steps, norm=args.norm, joint_weights=args.joint_weights,
-                       dropout=args.dropout, seed=args.seed, max_minutes=args.max_minutes, val_every=args.val_every,
+                       dropout=args.dropout, w_sym=args.w_sym, mirror=args.mirror, seed=args.seed, max_minutes=args.max_minutes, val_every=args.val_every,
                        checkpoint_every=args.checkpoint_every, threads=args.threads, half=not args.float32)
     info = {"data": data_info, "command": "monocap " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
             "torch": __import__("torch").__version__}

@@ -19,10 +19,53 @@ from ..geometry import procrustes_align
 from ..methods.base import InputError
 from ..skeleton import Skeleton, convert
 
-__all__ = ["ALIGN_JOINTS", "H36MSplit", "align_to_template", "check_train_subjects", "h36m_split", "normalise_2d"]
+__all__ = ["ALIGN_JOINTS", "H36MSplit", "align_to_template", "check_train_subjects", "h36m_split", "normalise_2d",
+           "upright_rotation", "rotate_2d"]
 
 #: Joints whose Procrustes fit removes a 3D pose's rotation and scale (Sec. 5.6).
 ALIGN_JOINTS = ("LShoulder", "RShoulder", "LHip", "RHip")
+#: The torso's upper and lower ends for :func:`upright_rotation` (the visible ones of each are averaged).
+UPRIGHT_UPPER = ("Thorax", "LShoulder", "RShoulder")
+UPRIGHT_LOWER = ("Hip", "LHip", "RHip")
+
+
+def upright_rotation(keypoints: np.ndarray, mask: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """Per pose the in-plane rotation ``R (N, 2, 2)`` that turns the torso upright.
+
+    The torso is the vector from the mean of the visible :data:`UPRIGHT_LOWER` joints to the mean
+    of the visible :data:`UPRIGHT_UPPER` joints; ``keypoints @ R^T`` has it pointing to image up
+    (``-y``: image coordinates, y down).  Where either end has no visible joint, or the torso has
+    no length, ``R`` is the identity.  Rotating the input by any angle and then by its upright
+    rotation gives the same result, which is what makes an ``upright`` lifter invariant to
+    in-plane camera rotation (the 3D pose does not change under such a rotation, only the camera).
+    """
+    try:
+        up = [skeleton.index(n) for n in UPRIGHT_UPPER]
+        lo = [skeleton.index(n) for n in UPRIGHT_LOWER]
+    except KeyError:
+        raise InputError(f"skeleton {skeleton.name!r} lacks the torso joints {UPRIGHT_UPPER + UPRIGHT_LOWER} "
+                         f"that an upright lifter needs") from None
+    W = np.asarray(keypoints, dtype=np.float64)
+    vis = np.asarray(mask) > 0
+    W = np.where(vis[..., None], W, 0.0)
+
+    def centroid(idx):
+        v = vis[:, idx]
+        n = v.sum(1)
+        return (W[:, idx] * v[..., None]).sum(1) / np.maximum(n, 1)[:, None], n > 0
+
+    (a, ok_a), (b, ok_b) = centroid(up), centroid(lo)
+    v = a - b
+    norm = np.linalg.norm(v, axis=1)
+    ok = ok_a & ok_b & (norm > 1e-9 * np.maximum(np.abs(W).max((1, 2)), 1e-300))
+    theta = np.where(ok, -np.pi / 2 - np.arctan2(v[:, 1], v[:, 0]), 0.0)
+    c, s = np.cos(theta), np.sin(theta)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def rotate_2d(keypoints: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """``keypoints (N, J, 2) @ R^T`` per pose for ``R (N, 2, 2)`` (NaN for missing joints stays NaN)."""
+    return np.einsum("nja,nba->njb", np.asarray(keypoints, dtype=np.float64), R)
 
 
 def align_to_template(poses: np.ndarray, skeleton: Skeleton, template: np.ndarray | None = None, *,
@@ -142,15 +185,18 @@ class TrainingSet:
 
 def make_training_set(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.ndarray, skeleton: Skeleton, *,
                       val_pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None, n_val: int = 2000,
-                      seed: int = 0, description: str = "") -> TrainingSet:
-    """Align the 3D poses, normalise the 2D poses, find never-visible joints, sample the log's
-    validation pairs from ``val_pairs = (2D, visibility, 3D)`` (paired data, used for logging only).
+                      seed: int = 0, description: str = "", upright: bool = False) -> TrainingSet:
+    """Align the 3D poses, normalise the 2D poses (and with ``upright`` turn them upright,
+    :func:`upright_rotation`), find never-visible joints, sample the log's validation pairs from
+    ``val_pairs = (2D, visibility, 3D)`` (paired data, used for logging only).
 
     ``output_scale`` is the median of the inverse alignment scales: multiplying a template-scale
     output by it gives a pose of the training people's median size in metres (what Protocol-I
     MPJPE, which does not align scale, needs)."""
     P, s = align_to_template(poses_3d, skeleton, return_scale=True)
     P = P.astype(np.float32)
+    if upright:     # rotate before normalising: the Sec. 5.6 std pools x and y, it is not rotation invariant
+        keypoints_2d = rotate_2d(keypoints_2d, upright_rotation(keypoints_2d, visible, skeleton))
     Wn, _, _ = normalise_2d(keypoints_2d, visible, skeleton.root)
     vis = (np.asarray(visible) > 0).astype(np.float32)
     ignored = tuple(skeleton.joints[j] for j in np.flatnonzero(vis.sum(0) == 0))
@@ -158,13 +204,14 @@ def make_training_set(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: n
     if val_pairs is not None and n_val > 0:
         W2, V2, G3 = val_pairs
         idx = np.random.default_rng(seed).choice(len(W2), size=min(n_val, len(W2)), replace=False)
-        Wv, _, _ = normalise_2d(W2[idx], V2[idx], skeleton.root)
+        W2i = rotate_2d(W2[idx], upright_rotation(W2[idx], V2[idx], skeleton)) if upright else W2[idx]
+        Wv, _, _ = normalise_2d(W2i, V2[idx], skeleton.root)
         val = (Wv.astype(np.float32), (V2[idx] > 0).astype(np.float32), np.asarray(G3[idx], dtype=np.float64))
     return TrainingSet(P, Wn.astype(np.float32), vis, ignored, val, description, float(np.median(1.0 / s)))
 
 
 def h36m_training_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2d: str = "sh", *,
-                      n_val: int = 2000, seed: int = 0) -> TrainingSet:
+                      n_val: int = 2000, seed: int = 0, upright: bool = False) -> TrainingSet:
     """Human3.6M training data per PROTOCOLS.md: 3D poses of ``subjects`` (each frame once) and the
     2D of all four cameras, ``input_2d`` = ``"sh"`` (Stacked-Hourglass detections) or ``"gt"``
     (ground-truth projections).  The two are shuffled independently during training."""
@@ -183,4 +230,5 @@ def h36m_training_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2
     G = np.concatenate(sp.poses_cam)
     desc = (f"Human3.6M {', '.join(subjects)}: {len(P3)} 3D poses, {len(W)} 2D poses "
             f"({'Stacked-Hourglass detections' if input_2d == 'sh' else 'ground-truth projections'}, 4 cameras)")
-    return make_training_set(P3, W, V, sk, val_pairs=(W, V, G), n_val=n_val, seed=seed, description=desc)
+    return make_training_set(P3, W, V, sk, val_pairs=(W, V, G), n_val=n_val, seed=seed, description=desc,
+                             upright=upright)

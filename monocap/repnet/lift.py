@@ -10,7 +10,7 @@ import torch
 from ..camera import camera_rotation
 from ..methods.base import InputError
 from ..skeleton import Skeleton, skeleton_from_json
-from .data import normalise_2d
+from .data import normalise_2d, rotate_2d, upright_rotation
 from .store import FORMAT, load_model, read_header
 
 __all__ = ["Lifter", "RepNetLifter", "default_model_path", "load_lifter"]
@@ -42,11 +42,14 @@ class Lifter:
         """The network input: ``(normalised (T, J, 2), centre (T, 2), scale (T,))``, the model's
         ignored joints set missing (:func:`monocap.repnet.data.normalise_2d`)."""
         W = np.asarray(keypoints_2d, dtype=np.float64)
-        vis = np.ones(W.shape[:2]) if visible is None else np.asarray(visible, dtype=np.float64)
-        vis = vis.copy()
+        return normalise_2d(W, self.visibility(W, visible), self.skeleton.root)
+
+    def visibility(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None) -> np.ndarray:
+        """``(T, J)`` 1 = the network sees the joint: ``visible > 0`` (all when None) less the ignored joints."""
+        vis = np.ones(np.shape(keypoints_2d)[:2]) if visible is None else (np.asarray(visible) > 0).astype(np.float64)
         if self.ignored:
             vis[:, self.ignored] = 0.0
-        return normalise_2d(W, vis, self.skeleton.root)
+        return vis
 
     def forward(self, Wn: np.ndarray, batch_size: int = 8192) -> list[np.ndarray]:
         """The network's outputs on normalised input ``(T, J, 2)``, each concatenated over batches."""
@@ -86,8 +89,17 @@ class RepNetLifter(Lifter):
         size (the model's ``output_scale``); the image camera is ``scale * K`` with translation
         ``centre``.
         """
-        Wn, centre, scale = self.normalise(keypoints_2d, visible)
+        W = np.asarray(keypoints_2d, dtype=np.float64)
+        R = None
+        if self.net.cfg.upright:
+            # rotate first: the Sec. 5.6 std pools x and y, so it is not rotation invariant itself
+            R = upright_rotation(W, self.visibility(W, visible), self.skeleton)
+            W = rotate_2d(W, R)
+        Wn, centre, scale = self.normalise(W, visible)
         X, K = self.forward(Wn, batch_size)
+        if R is not None:                            # the network saw R W = K X + R c, so W = R^T K X + c
+            Rt = np.swapaxes(R, -1, -2)
+            K, centre = Rt @ K, np.einsum("nab,nb->na", Rt, centre)
         c = self.net.cfg.pose_scale / self.output_scale
         return X / c, K * c, centre, scale
 

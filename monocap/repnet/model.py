@@ -50,6 +50,11 @@ class RepNetConfig:
             that 3D coordinates have about unit spread like the normalised 2D input; the critic's
             1-Lipschitz constraint and the gradient penalty then act at the scale they were made
             for.  :class:`~monocap.repnet.lift.RepNetLifter` divides it out again.
+        upright: the network takes its 2D input rotated in the image plane so that the torso
+            points up (:func:`monocap.repnet.data.upright_rotation`) and its camera output is
+            rotated back, so an in-plane rotation of the image (a tilted camera, an inverted
+            athlete) leaves the lifted pose exactly unchanged instead of being an input the
+            network must have seen.  False in the models trained before this option.
     """
 
     num_joints: int = 17
@@ -61,6 +66,7 @@ class RepNetConfig:
     kcs_hidden: int = 100
     root: int = 0
     pose_scale: float = 1.0
+    upright: bool = False
 
     def __post_init__(self):
         if self.architecture not in ARCHITECTURES:

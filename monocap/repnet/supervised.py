@@ -36,10 +36,11 @@ import numpy as np
 import torch
 from torch import nn
 
+from ..cliargs import OneLineParser, check_output, count, fraction, non_negative, non_negative_count, number, positive
 from ..methods.base import InputError
 from ..metrics import mpjpe, pa_mpjpe
 from ..skeleton import Skeleton
-from .data import check_train_subjects, h36m_split, normalise_2d
+from .data import check_train_subjects, h36m_split, normalise_2d, rotate_2d, upright_rotation
 from .lift import Lifter
 from .store import _atomic_save, _load_tensors, _opt_state, _opt_tensors, read_header
 from .train import RunOptions
@@ -74,6 +75,9 @@ class SupervisedConfig:
         blocks: residual blocks of two ``[linear, BN, ReLU, dropout]`` layers (Martinez: 2).
         dropout: dropout probability (Martinez: 0.5).
         root: root joint; the output is centred on it.
+        upright: the 2D input is turned upright first and the output's x, y turned back
+            (:func:`monocap.repnet.data.upright_rotation`; as RepNet's option of that name), so an
+            in-plane rotation of the image rotates the output about the viewing axis and nothing else.
     """
 
     num_joints: int = 17
@@ -81,6 +85,7 @@ class SupervisedConfig:
     blocks: int = 2
     dropout: float = 0.5
     root: int = 0
+    upright: bool = False
 
     def __post_init__(self):
         if self.num_joints < 2 or self.hidden < 1 or self.blocks < 0 or not 0.0 <= self.dropout < 1.0 \
@@ -158,14 +163,20 @@ class PairedSet:
     val_sequences: tuple[str, ...] = ()
 
 
-def _paired(W, V, P, root):
-    Wn, _, _ = normalise_2d(W, V, root)
+def _paired(W, V, P, root, skeleton=None, upright: bool = False):
+    """Normalised 2D, visibility and root-relative camera-frame 3D; with ``upright`` both turned by
+    each pose's upright rotation (the 2D in the image plane, the 3D about the viewing axis)."""
     P = np.asarray(P, dtype=np.float64)
+    if upright:
+        R = upright_rotation(W, V, skeleton)
+        W = rotate_2d(W, R)
+        P = np.concatenate([rotate_2d(P[..., :2], R), P[..., 2:]], -1)
+    Wn, _, _ = normalise_2d(W, V, root)
     return Wn.astype(np.float32), (np.asarray(V) > 0).astype(np.float32), (P - P[:, root:root + 1]).astype(np.float32)
 
 
 def h36m_paired_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2d: str = "sh", *,
-                    n_val_sequences: int = 4, seed: int = 0) -> PairedSet:
+                    n_val_sequences: int = 4, seed: int = 0, upright: bool = False) -> PairedSet:
     """Human3.6M paired data of ``subjects`` (all four cameras): each 2D pose (``"sh"``
     Stacked-Hourglass detections mapped to h36m17, Spine missing, or ``"gt"`` projections) with its
     3D pose in that camera's frame.  ``n_val_sequences`` (subject, action) sequences, drawn with
@@ -192,8 +203,8 @@ def h36m_paired_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2d:
         return tuple(np.concatenate([it[k] for it in items]) for k in range(3))
 
     W, V, P = cat(parts[False])
-    Wt, Vt, Pt = _paired(W, V, P, sk.root)
-    validation = _paired(*cat(parts[True]), sk.root) if parts[True] else None
+    Wt, Vt, Pt = _paired(W, V, P, sk.root, sk, upright)
+    validation = _paired(*cat(parts[True]), sk.root, sk, upright) if parts[True] else None
     ignored = tuple(sk.joints[j] for j in np.flatnonzero(Vt.sum(0) == 0))
     desc = (f"Human3.6M {', '.join(subjects)} paired, 4 cameras: {len(Wt)} training pairs "
             f"({'Stacked-Hourglass detections' if input_2d == 'sh' else 'ground-truth projections'}), "
@@ -262,8 +273,17 @@ class SupervisedLifter(Lifter):
         W = np.asarray(keypoints_2d)
         if W.ndim != 3 or W.shape[1:] != (self.skeleton.num_joints, 2):
             raise InputError(f"keypoints_2d: expected (T, {self.skeleton.num_joints}, 2), got {W.shape}")
+        R = None
+        if self.net.cfg.upright:
+            R = upright_rotation(W, self.visibility(W, visible), self.skeleton)
+            W = rotate_2d(W, R)
         Wn, centre, scale = self.normalise(W, visible)
         (X,) = self.forward(Wn, batch_size)
+        if R is not None:              # back to the image's own orientation: x, y of the output, 2D, centre
+            Rt = np.swapaxes(R, -1, -2)
+            X = np.concatenate([rotate_2d(X[..., :2], Rt), X[..., 2:]], -1)
+            Wn = rotate_2d(Wn, Rt)
+            centre = np.einsum("nab,nb->na", Rt, centre)
         vis = (np.abs(Wn).sum(-1) > 0)[..., None]
         num = (Wn * X[..., :2] * vis).sum((1, 2))
         den = np.maximum((X[..., :2] ** 2 * vis).sum((1, 2)), 1e-12)
@@ -464,29 +484,31 @@ def train_supervised(keypoints_2d: np.ndarray, visible: np.ndarray, poses_3d: np
 def build_parser(prog: str = "monocap train supervised", add_help: bool = True) -> argparse.ArgumentParser:
     """The arguments of the training command.  For a ``monocap train supervised`` subcommand:
     ``tsub.add_parser("supervised", parents=[build_parser(add_help=False)], ...)``, then :func:`main`'s body."""
-    p = argparse.ArgumentParser(prog=prog, description="train the supervised 2D->3D baseline (Martinez et al. "
+    p = OneLineParser(prog=prog, description="train the supervised 2D->3D baseline (Martinez et al. "
                                 "2017) on paired Human3.6M data", formatter_class=argparse.ArgumentDefaultsHelpFormatter,
                                 add_help=add_help)
     p.add_argument("--h36m", required=True, help="folder with the VideoPose3D Human3.6M files (train subjects only are read)")
     p.add_argument("--input-2d", choices=["sh", "gt"], default="sh", help="Stacked-Hourglass detections or GT projections")
     p.add_argument("--subjects", default="S1,S5,S6,S7,S8", help="training subjects (S9/S11 are refused)")
-    p.add_argument("--val-sequences", type=int, default=4, help="training-subject sequences held out for the log")
+    p.add_argument("--val-sequences", type=non_negative_count, default=4, help="training-subject sequences held out for the log")
     p.add_argument("-o", "--output", required=True, help="model file (.safetensors, written atomically)")
     p.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
-    p.add_argument("--epochs", type=float, default=200.0, help="passes over the training pairs")
-    p.add_argument("--max-minutes", type=float, help="stop (and save) after this much training time")
-    p.add_argument("--batch-size", type=int, default=64)
-    p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--lr-decay-rate", type=float, default=0.96)
-    p.add_argument("--lr-decay-steps", type=int, default=100000, help="lr * rate ** (step / this)")
-    p.add_argument("--max-norm", type=float, default=0.0, help="max L2 norm of each weight row (0 = off)")
-    p.add_argument("--hidden", type=int, default=1024)
-    p.add_argument("--blocks", type=int, default=2)
-    p.add_argument("--dropout", type=float, default=0.5)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
-    p.add_argument("--val-every", type=int, default=1000)
-    p.add_argument("--checkpoint-every", type=int, default=2000)
+    p.add_argument("--epochs", type=positive, default=200.0, help="passes over the training pairs")
+    p.add_argument("--max-minutes", type=positive, help="stop (and save) after this much training time")
+    p.add_argument("--batch-size", type=number(int, lo=2), default=64)
+    p.add_argument("--lr", type=positive, default=1e-3)
+    p.add_argument("--lr-decay-rate", type=number(float, lo=0, hi=1, lo_open=True), default=0.96)
+    p.add_argument("--lr-decay-steps", type=count, default=100000, help="lr * rate ** (step / this)")
+    p.add_argument("--max-norm", type=non_negative, default=0.0, help="max L2 norm of each weight row (0 = off)")
+    p.add_argument("--hidden", type=count, default=1024)
+    p.add_argument("--blocks", type=non_negative_count, default=2)
+    p.add_argument("--dropout", type=fraction, default=0.5)
+    p.add_argument("--upright", action="store_true", help="turn every 2D input (and its 3D) upright: exact invariance "
+                   "to in-plane rotation of the image")
+    p.add_argument("--seed", type=non_negative_count, default=0)
+    p.add_argument("--threads", type=count, default=1, help="torch CPU threads")
+    p.add_argument("--val-every", type=count, default=1000)
+    p.add_argument("--checkpoint-every", type=count, default=2000)
     p.add_argument("--float32", action="store_true", help="store float32 weights (default float16)")
     p.add_argument("--log", help="also append the log lines to this file")
     return p
@@ -496,8 +518,8 @@ def main(argv: list[str] | None = None) -> int:
     from ..skeleton import get_skeleton
     args = build_parser().parse_args(argv)
     out = Path(args.output)
-    if not out.parent.exists():
-        raise InputError(f"output folder {str(out.parent)!r} does not exist")
+    if not (out.exists() and args.resume):
+        check_output(args.output)
     if out.exists() and not args.resume:
         raise InputError(f"{out} exists; choose another name or pass --resume (models are never overwritten)")
     def log(msg: str) -> None:
@@ -508,11 +530,12 @@ def main(argv: list[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     subjects = tuple(s.strip() for s in args.subjects.split(",") if s.strip())
-    ps = h36m_paired_set(args.h36m, subjects, args.input_2d, n_val_sequences=args.val_sequences, seed=args.seed)
+    ps = h36m_paired_set(args.h36m, subjects, args.input_2d, n_val_sequences=args.val_sequences, seed=args.seed,
+                         upright=args.upright)
     log(f"data: {ps.description}; ignored joints {list(ps.ignored_joints)} ({time.perf_counter() - t0:.1f} s)")
     sk = get_skeleton("h36m17")
     mcfg = SupervisedConfig(num_joints=sk.num_joints, hidden=args.hidden, blocks=args.blocks, dropout=args.dropout,
-                            root=sk.root)
+                            root=sk.root, upright=args.upright)
     tcfg = SupervisedTrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
                                  lr_decay_rate=args.lr_decay_rate, lr_decay_steps=args.lr_decay_steps,
                                  max_norm=args.max_norm, seed=args.seed, max_minutes=args.max_minutes,

@@ -5,7 +5,11 @@ Each step takes a batch of 2D poses (in the epoch's shuffled order) and, indepen
 batch of 3D poses; it makes ``critic_steps`` critic updates, then one generator update:
 
 * critic: ``D(fake) - D(real) + gp_weight * (||grad D(mix)|| - 1)^2``;
-* generator: ``-D(X) + w_rep L_rep(W, K X) + w_cam L_cam(K)``.
+* generator: ``-D(X) + w_rep L_rep(W, K X) + w_cam L_cam(K) + w_sym L_sym(X)``, where ``L_sym`` is
+  the mean absolute difference of the left and right bone lengths (0 by default, as in the thesis);
+* with ``mirror``, half of each batch of 2D poses and half of each batch of real 3D poses are
+  mirrored left-right (x negated, left and right joints swapped): a person's mirror image is a
+  person, so the data double and neither side of the body is preferred.
 
 An epoch is one pass over the 2D poses.  The learning rate is multiplied by ``lr_decay`` after each
 epoch in ``lr_decay_epochs``.  The loop is seeded and deterministic on one thread, checkpoints every
@@ -75,13 +79,15 @@ class TrainConfig(RunOptions):
     norm: str = "l1"
     joint_weights: str = "released"
     dropout: float = 0.2
+    w_sym: float = 0.0
+    mirror: bool = False
 
     def __post_init__(self):
         if self.norm not in ("l1", "fro"):
             raise ValueError(f"norm must be 'l1' or 'fro', got {self.norm!r}")
         if self.joint_weights not in ("released", "uniform"):
             raise ValueError(f"joint_weights must be 'released' or 'uniform', got {self.joint_weights!r}")
-        if self.batch_size < 2 or self.epochs <= 0 or self.critic_steps < 1:
+        if self.batch_size < 2 or self.epochs <= 0 or self.critic_steps < 1 or self.w_sym < 0:
             raise ValueError(f"invalid TrainConfig {self}")
 
 
@@ -96,6 +102,19 @@ def joint_weights(skeleton: Skeleton, kind: str) -> np.ndarray:
             if n in skeleton.joints:
                 w[skeleton.index(n)] = 0.1
     return w
+
+
+def _mirror(x: torch.Tensor, flip: torch.Tensor, which: torch.Tensor) -> torch.Tensor:
+    """Poses ``x (B, J, d)`` with the rows in ``which (B,)`` mirrored: x negated, left/right swapped."""
+    m = x[:, flip].clone()
+    m[..., 0] = -m[..., 0]
+    return torch.where(which.view(-1, *([1] * (x.dim() - 1))), m, x)
+
+
+def _symmetry_loss(X: torch.Tensor, bones: torch.Tensor, pairs: torch.Tensor) -> torch.Tensor:
+    """Per pose the mean ``| |left bone| - |right bone| |`` over the skeleton's symmetric bone pairs."""
+    L = (X[:, bones[:, 1]] - X[:, bones[:, 0]]).norm(dim=-1)
+    return (L[:, pairs[:, 0]] - L[:, pairs[:, 1]]).abs().mean(1)
 
 
 def _renormalise(w: torch.Tensor, vis: torch.Tensor) -> torch.Tensor:
@@ -155,6 +174,11 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
     if ign:
         data.vis[:, ign] = 0.0
         data.w2d[:, ign] = 0.0
+    flip = torch.as_tensor(skeleton.flip_indices(), dtype=torch.long)
+    bones_t = torch.as_tensor(skeleton.bones, dtype=torch.long)
+    pairs_t = torch.as_tensor(skeleton.bone_pairs, dtype=torch.long).reshape(-1, 2)
+    if cfg.w_sym > 0 and len(pairs_t) == 0:
+        raise InputError(f"w_sym > 0 needs left/right bone pairs; skeleton {skeleton.name!r} has none")
     gen = PoseCameraNet(model_cfg)
     critic = Critic(model_cfg, skeleton.C)
     opt_g = torch.optim.Adam(gen.parameters(), lr=cfg.lr, betas=tuple(cfg.betas))
@@ -225,6 +249,9 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         i = step % steps_per_epoch
         idx = perm[i * B:(i + 1) * B]
         w, vis = data.w2d[idx], data.vis[idx].clone()
+        if cfg.mirror:
+            which = torch.rand(B, generator=rng) < 0.5
+            w, vis = _mirror(w, flip, which), torch.where(which[:, None], vis[:, flip], vis)
         if cfg.dropout > 0:
             drop = (torch.rand(B, 1, generator=rng) < cfg.dropout) & (torch.rand(B, J, generator=rng) < 0.2)
             drop[:, skeleton.root] = False
@@ -234,6 +261,8 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         X, K = gen(w)
         for _ in range(cfg.critic_steps):
             real = data.poses3d[torch.randint(0, N, (B,), generator=rng)]
+            if cfg.mirror:
+                real = _mirror(real, flip, torch.rand(B, generator=rng) < 0.5)
             fake = X.detach()
             alpha = torch.rand(B, 1, 1, generator=rng)
             mix = (alpha * real + (1 - alpha) * fake).requires_grad_(True)
@@ -249,6 +278,9 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         rep = reprojection_loss(w, X, K, wts, cfg.norm).mean()
         cam = camera_loss(K, cfg.norm).mean()
         loss_g = -cfg.w_adv * critic(X).mean() + cfg.w_rep * rep + cfg.w_cam * cam
+        if cfg.w_sym > 0:
+            sym = _symmetry_loss(X, bones_t, pairs_t).mean()
+            loss_g = loss_g + cfg.w_sym * sym
         opt_g.zero_grad(set_to_none=True)
         loss_g.backward()
         opt_g.step()

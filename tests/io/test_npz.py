@@ -178,3 +178,98 @@ def test_saved_file_is_a_plain_zip_of_npy(tmp_path):
     save_monocap_npz(p, keypoints_2d=np.zeros((2, 17, 2)), confidence=np.ones((2, 17)), skeleton="h36m17", fps=25)
     with zipfile.ZipFile(p) as zf:
         assert sorted(zf.namelist()) == ["confidence.npy", "fps.npy", "keypoints_2d.npy", "skeleton.npy"]
+
+
+# ---------------------------------------------------------------------------------- forged headers
+def _npy_header(shape, descr="<f8") -> bytes:
+    import io
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(buf, {"descr": descr, "fortran_order": False, "shape": shape})
+    return buf.getvalue()
+
+
+def _zip(path, members: dict[str, bytes], compression=zipfile.ZIP_DEFLATED):
+    import io
+    sk = io.BytesIO()
+    np.save(sk, np.asarray("h36m17"))
+    with zipfile.ZipFile(path, "w", compression) as zf:
+        zf.writestr("skeleton.npy", sk.getvalue())
+        for name, data in members.items():
+            zf.writestr(name, data)
+
+
+def test_header_claiming_a_huge_array_is_refused_before_allocating(tmp_path):
+    p = tmp_path / "huge.npz"
+    _zip(p, {"keypoints_2d.npy": _npy_header((10 ** 10, 17, 2)) + b"\0" * 16})     # claims 2.7 TB
+    assert p.stat().st_size < 1000
+    _expect(p, "'keypoints_2d' claims shape (10000000000, 17, 2)")
+    with pytest.raises(InputError, match="damaged or forged"):
+        load_monocap_npz(p)
+
+
+def test_zip_entry_lying_about_its_size_is_refused(tmp_path):
+    # A stored member whose central-directory size claims 3 GB, with a .npy header to match:
+    # the header fits the claimed size, but not the bytes the member really has.
+    p = tmp_path / "lying.npz"
+    header = _npy_header((375_000_000,))
+    _zip(p, {"poses_3d.npy": header + b"\0" * 64}, compression=zipfile.ZIP_STORED)
+    data = bytearray(p.read_bytes())
+    cd = data.rindex(b"PK\x01\x02")                  # the last central-directory entry: poses_3d
+    assert data[cd + 46:cd + 46 + 12] == b"poses_3d.npy"
+    data[cd + 24:cd + 28] = (3_000_000_000 + len(header)).to_bytes(4, "little")     # uncompressed size
+    p.write_bytes(bytes(data))
+    with zipfile.ZipFile(p) as zf:
+        assert zf.getinfo("poses_3d.npy").file_size > 3_000_000_000
+    _expect(p, "'poses_3d' claims shape (375000000,)")
+
+
+def test_arrays_above_the_size_cap_are_refused(tmp_path, monkeypatch):
+    from monocap.io import npz
+    p = tmp_path / "big.npz"
+    save_monocap_npz(p, keypoints_2d=np.zeros((100, 17, 2)), skeleton="h36m17")
+    monkeypatch.setattr(npz, "MAX_ARRAY_BYTES", 1 << 10)
+    _expect(p, "'keypoints_2d' claims shape (100, 17, 2) of float64")
+    with pytest.raises(InputError, match="more than the"):
+        load_monocap_npz(p)
+
+
+def test_object_dtype_is_refused_from_the_header(tmp_path):
+    p = tmp_path / "objects.npz"
+    _zip(p, {"keypoints_2d.npy": _npy_header((2, 17, 2), descr="|O") + b"\0" * 32})
+    _expect(p, "array 'keypoints_2d' holds pickled Python objects (dtype object)")
+    _expect(p, "allow_pickle=False")
+
+
+def test_genuine_stored_compressed_and_string_arrays_still_load(tmp_path):
+    kp, conf, poses = _data(T=300)
+    for save in (np.savez, np.savez_compressed):
+        p = tmp_path / f"{save.__name__}.npz"
+        save(p, keypoints_2d=np.nan_to_num(kp), confidence=conf, poses_3d=poses, skeleton=np.asarray("h36m17"),
+             names=np.asarray(["a", "bb"]), empty=np.zeros((0, 3)), fps=np.asarray(50.0))
+        d = load_monocap_npz(p)
+        np.testing.assert_array_equal(d["poses_3d"], poses)
+        assert list(d["names"]) == ["a", "bb"] and d["empty"].shape == (0, 3) and d["fps"] == 50.0
+
+
+# ---------------------------------------------------------------------------------- skeleton identity
+def _h36m17_renamed() -> dict:
+    ref = get_skeleton("h36m17")
+    return {"name": "h36m17", "joints": [f"j{i}" for i in range(17)], "parents": list(ref.parents)}
+
+
+def test_custom_skeleton_under_a_builtin_name_is_refused_at_load_and_save(tmp_path):
+    p = tmp_path / "imposter.npz"
+    np.savez(p, skeleton=np.asarray(json.dumps(_h36m17_renamed())), keypoints_2d=np.zeros((2, 17, 2)))
+    _expect(p, "skeleton name 'h36m17' is a built-in skeleton's, but these joints/parents differ from it")
+    # other parents, same names
+    d = json.loads(get_skeleton("h36m17").to_json())
+    d["parents"][10] = 8
+    np.savez(p, skeleton=np.asarray(json.dumps(d)), keypoints_2d=np.zeros((2, 17, 2)))
+    _expect(p, "joint 10 (Head) has parent 8")
+    # save refuses it before writing anything
+    q = tmp_path / "never.npz"
+    ref = get_skeleton("h36m17")
+    bad = Skeleton("h36m17", tuple(_h36m17_renamed()["joints"]), ref.parents)
+    with pytest.raises(InputError, match="give the custom skeleton another name"):
+        save_monocap_npz(q, keypoints_2d=np.zeros((2, 17, 2)), skeleton=bad)
+    assert not q.exists()

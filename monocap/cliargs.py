@@ -1,0 +1,115 @@
+"""The command line's argument checking, in one place: range-checked number types and a parser
+whose errors are one line.
+
+Every numeric option of every ``monocap`` command takes its type from :func:`number`, so that a
+meaningless value (``--lam -1``, ``--gamma inf``, ``--focal -100``) is refused before any work is
+done, with a message that names the option, the accepted range and the value given.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Callable, NoReturn
+
+from .errors import InputError
+
+__all__ = ["OneLineParser", "check_output", "output_problem", "number", "positive", "non_negative", "fraction", "count", "non_negative_count"]
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors are one stderr line (``monocap <cmd>: error: ...``), exit 2.
+
+    argparse prints the usage block and then the error; a user (and a script reading stderr)
+    needs the error, and ``-h`` still prints the usage.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        msg = " ".join(str(message).split())
+        self.exit(2, f"{self.prog}: error: {msg} (see `{self.prog} -h`)\n")
+
+    def exit(self, status: int = 0, message: str | None = None) -> NoReturn:
+        if message:
+            sys.stderr.write(message)
+        raise SystemExit(status)
+
+
+def number(kind: type = float, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
+           hi_open: bool = False) -> Callable[[str], float]:
+    """An argparse ``type``: a finite ``kind`` (``float`` or ``int``) in the range ``lo .. hi``
+    (``lo_open`` / ``hi_open``: the bound itself is excluded); ``None`` = unbounded."""
+    if lo is not None and hi is not None:
+        rng = f"in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+    elif lo is not None:
+        rng = f"{'>' if lo_open else '>='} {lo:g}"
+    elif hi is not None:
+        rng = f"{'<' if hi_open else '<='} {hi:g}"
+    else:
+        rng = "finite"
+    what = "an integer" if kind is int else "a number"
+
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except (TypeError, ValueError):
+            raise argparse.ArgumentTypeError(f"must be {what} {rng}, got {text!r}") from None
+        if not math.isfinite(v) or (lo is not None and (v < lo or (lo_open and v == lo))) or \
+                (hi is not None and (v > hi or (hi_open and v == hi))):
+            raise argparse.ArgumentTypeError(f"must be {what} {rng}, got {text!r}")
+        return v
+
+    parse.__name__ = f"{kind.__name__} {rng}"      # argparse names the type in some messages
+    return parse
+
+
+#: common ranges
+positive = number(float, lo=0, lo_open=True)
+non_negative = number(float, lo=0)
+fraction = number(float, lo=0, hi=1, hi_open=True)
+count = number(int, lo=1)
+non_negative_count = number(int, lo=0)
+
+
+def output_problem(out: str | os.PathLike, inp: str | os.PathLike | None = None, *,
+                   folder: bool = False) -> str | None:
+    """Why ``out`` cannot be written, or None; for checking before any work is done.
+
+    Refused: an empty name, the input itself (inputs are never overwritten), a folder where a file
+    is asked for (or a file where a folder is), a missing parent folder, and a folder where no file
+    can be created (read-only, no permission, ``/proc``): a probe file is created there and removed.
+    ``folder``: ``out`` is an output folder that may not exist yet (its parent must).
+    """
+    if not str(out).strip():
+        return "the output name is empty; give a path with -o"
+    out = Path(out)
+    if inp is not None and out.exists() and out.resolve() == Path(inp).resolve():
+        return f"output {str(out)!r} is the input; choose another name (inputs are never overwritten)"
+    if folder:
+        if out.exists() and not out.is_dir():
+            return f"output {str(out)!r} exists and is not a folder; give a folder name"
+        parent = out if out.is_dir() else out.parent
+    else:
+        if out.is_dir():
+            return f"output {str(out)!r} is a folder; give a file name (e.g. {str(out / 'result.npz')!r})"
+        parent = out.parent
+    if not parent.exists():
+        return f"output folder {str(parent)!r} does not exist"
+    if not parent.is_dir():
+        return f"output folder {str(parent)!r} is not a folder"
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".monocap-probe-", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        return f"cannot write in the output folder {str(parent)!r}: {e.strerror or e}"
+    return None
+
+
+def check_output(out: str | os.PathLike, inp: str | os.PathLike | None = None, *, folder: bool = False) -> None:
+    """:func:`output_problem` as an :class:`~monocap.errors.InputError`."""
+    problem = output_problem(out, inp, folder=folder)
+    if problem:
+        raise InputError(problem)

@@ -72,7 +72,7 @@ def _method_kwargs(args) -> dict:
             kw["relative_variance"] = True
         if args.method == "pca-periodic" and getattr(args, "offset", False):
             kw["offset"] = True
-    elif args.method == "repnet" and getattr(args, "model", None):
+    elif args.method in ("repnet", "supervised") and getattr(args, "model", None):
         kw["model"] = args.model
     return kw
 
@@ -142,7 +142,16 @@ def cmd_evaluate(args) -> int:
                      f"(monocap.skeleton.convert, `monocap skeletons --map FROM TO`) and evaluate again")
     if p["poses_3d"].shape != g["poses_3d"].shape:
         return _fail(f"prediction poses {p['poses_3d'].shape} and ground truth {g['poses_3d'].shape} differ in shape")
-    res = evaluate_all(p["poses_3d"], g["poses_3d"], g["skeleton"], allow_reflection=args.allow_reflection)
+    joints = None
+    conf = p.get("confidence")
+    if conf is not None and np.shape(conf) == p["poses_3d"].shape[:2]:
+        never = np.flatnonzero((np.asarray(conf) > 0).sum(0) == 0)
+        if never.size:                  # filled from a prior, never observed: not scored as observed
+            joints = [j for j in range(gs.num_joints) if j not in set(never.tolist())]
+            print(f"evaluate: {', '.join(gs.joints[j] for j in never)} never observed in the prediction's input "
+                  f"(confidence 0 in every frame): left out of the error metrics", file=sys.stderr)
+    res = evaluate_all(p["poses_3d"], g["poses_3d"], g["skeleton"], allow_reflection=args.allow_reflection,
+                       joints=joints)
     if args.json:
         print(json.dumps(res))
     else:
@@ -334,6 +343,10 @@ def cmd_lift(args) -> int:
         check_output(args.output, inp, folder=True)
     refine = None if args.refine == "auto" else args.refine == "on"
     fit_2d = None if args.fit_2d == "auto" else args.fit_2d == "on"
+    if args.basis and args.method not in ("pca", "pca-periodic"):
+        raise InputError(f"--basis applies to --method pca and pca-periodic, not {args.method}")
+    if args.model and args.method not in ("auto", "repnet", "supervised"):
+        raise InputError(f"--model applies to --method auto, repnet and supervised, not {args.method}")
     opts = {"basis": args.basis} if args.basis else {}
     inputs = args.input if len(args.input) > 1 else args.input[0]
     rep = run_lift(inputs, args.output, method=args.method, model=args.model, method_options=opts,
@@ -355,17 +368,51 @@ def cmd_lift(args) -> int:
     return 0
 
 
+def _cmd_batch(args) -> int:
+    from .batch import cmd_batch
+    return cmd_batch(args)
+
+
 def _cmd_train(args) -> int:
     from .repnet.cli import cmd_train
     return cmd_train(args)
 
 
-BENCHMARKS = ("kcs", "pca", "repnet", "refine", "lsp", "video", "crossdataset", "scaling", "all")
+BENCHMARKS = ("kcs", "pca", "repnet", "refine", "lsp", "video", "batch", "crossdataset", "scaling", "all")
 
 
 def cmd_bench(args, rest) -> int:
     import importlib
     return importlib.import_module(f".bench.{args.which}", __package__).run(rest)
+
+
+def add_lift_options(p: argparse.ArgumentParser) -> None:
+    """The options of ``monocap lift`` after INPUT and -o (shared with ``monocap batch``)."""
+    p.add_argument("--method", choices=["auto", "supervised", "repnet", "blazepose", "kcs", "pca", "pca-periodic",
+                                        "mean-pose"],
+                   default="auto", help="auto = the single-frame lifter the benchmarks show best (today the supervised "
+                   "baseline; README 'Which lifter'), refined over the sequence when there are >= 3 frames, fitted to "
+                   "its 2D for photos; supervised / repnet = that lifter; blazepose = BlazePose's own 3D (world "
+                   "landmarks) from the same detection, a baseline; kcs, pca, ... = a sequence method")
+    p.add_argument("--mode", choices=["auto", "sequence", "photos"], default="auto",
+                   help="sequence: frames of one video (tracked, refined over time); photos: unrelated images, each "
+                        "lifted alone; auto: a video, a keypoint file and a folder of numbered frames of one size "
+                        "are sequences, single or several image files and other folders photos")
+    p.add_argument("--fit-2d", choices=["auto", "on", "off"], default="auto",
+                   help="refine each RepNet pose towards its own 2D keeping symmetric bone lengths "
+                        "(monocap.repnet.fit2d); auto = on for photos")
+    p.add_argument("--refine", choices=["auto", "on", "off"], default="auto",
+                   help="temporal refinement of per-frame RepNet (monocap.refine); auto = on for sequences")
+    p.add_argument("--model", help="auto, repnet, supervised: a lifter model file (RepNet or supervised; default: the "
+                   "shipped one of the method)")
+    p.add_argument("--basis", help="pca, pca-periodic: pose basis (walk, run, jump or a file from `monocap basis fit`)")
+    p.add_argument("--focal", type=positive, help="focal length in px for the root depth (default: the larger image side)")
+    p.add_argument("--fps", type=positive, help="frame rate (default: the video's, else 30)")
+    p.add_argument("--render", choices=["auto", "mp4", "gif", "none"], default="auto",
+                   help="side-by-side render (needs OpenCV): mp4 for sequences, png for one image")
+    p.add_argument("--tracking", choices=["auto", "on", "off"], default="auto",
+                   help="detector tracking between frames (auto: on for sequences, off for photos)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -456,32 +503,15 @@ def build_parser() -> argparse.ArgumentParser:
                                             "OpenPose JSON file or folder, a COCO keypoint-results JSON, or a monocap "
                                             ".npz of 2D keypoints")
     p.add_argument("-o", "--output", required=True, help="output folder (created; files in it are replaced atomically)")
-    p.add_argument("--method", choices=["auto", "repnet", "blazepose", "kcs", "pca", "pca-periodic", "mean-pose"],
-                   default="auto", help="auto = repnet per frame, refined over the sequence when there are >= 3 frames; "
-                   "blazepose = BlazePose's own 3D (world landmarks) from the same detection, a baseline")
-    p.add_argument("--mode", choices=["auto", "sequence", "photos"], default="auto",
-                   help="sequence: frames of one video (tracked, refined over time); photos: unrelated images, each "
-                        "lifted alone; auto: a video, a keypoint file and a folder of numbered frames of one size "
-                        "are sequences, single or several image files and other folders photos")
-    p.add_argument("--fit-2d", choices=["auto", "on", "off"], default="auto",
-                   help="refine each RepNet pose towards its own 2D keeping symmetric bone lengths "
-                        "(monocap.repnet.fit2d); auto = on for photos")
-    p.add_argument("--refine", choices=["auto", "on", "off"], default="auto",
-                   help="temporal refinement of per-frame RepNet (monocap.refine); auto = on for sequences")
-    p.add_argument("--model", help="repnet: model file (default: the shipped model)")
-    p.add_argument("--basis", help="pca, pca-periodic: pose basis (walk, run, jump or a file from `monocap basis fit`)")
-    p.add_argument("--focal", type=positive, help="focal length in px for the root depth (default: the larger image side)")
-    p.add_argument("--fps", type=positive, help="frame rate (default: the video's, else 30)")
-    p.add_argument("--render", choices=["auto", "mp4", "gif", "none"], default="auto",
-                   help="side-by-side render (needs OpenCV): mp4 for sequences, png for one image")
-    p.add_argument("--tracking", choices=["auto", "on", "off"], default="auto",
-                   help="detector tracking between frames (auto: on for sequences, off for photos)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    add_lift_options(p)
+    from .batch import add_batch_parser
+    add_batch_parser(sub)
 
     from .repnet.cli import add_train_parser
     add_train_parser(sub)
 
-    p = sub.add_parser("bench", help="reproduce thesis tables (needs ../shared/data)")
+    p = sub.add_parser("bench", help="reproduce thesis tables (needs ../shared/data); `monocap bench NAME -h` "
+                       "lists a benchmark's options")
     p.add_argument("which", choices=BENCHMARKS)
     return ap
 
@@ -503,6 +533,8 @@ def main(argv: list[str] | None = None) -> int:
     file-system errors (exit 2, with the path and the system's reason), running out of memory
     (exit 2); Ctrl-C prints ``monocap: interrupted`` (exit 130) and SIGTERM ``monocap: terminated``
     (exit 143).  Both unwind the stack first, so the atomic writers remove their temporary files.
+    Any other exception is a bug: one line ``monocap: internal error: ...`` (exit 1), the traceback
+    with ``MONOCAP_DEBUG=1``.
     """
     import signal
     argv = sys.argv[1:] if argv is None else argv
@@ -535,6 +567,13 @@ def main(argv: list[str] | None = None) -> int:
     except Terminated:
         print("monocap: terminated", file=sys.stderr)
         return 143
+    except Exception as e:          # a bug, not the user's input: one line, the traceback on request
+        import os
+        if os.environ.get("MONOCAP_DEBUG"):
+            raise
+        print(f"monocap: internal error: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''} "
+              f"(a bug: please report it with the command; MONOCAP_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
@@ -542,6 +581,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def _dispatch(argv: list[str]) -> int:
     ap = build_parser()
+    if argv[:1] == ["bench"] and len(argv) >= 2 and argv[1] in BENCHMARKS:
+        # everything after `bench NAME` is the benchmark's own (so `monocap bench kcs -h` lists its options)
+        return cmd_bench(argparse.Namespace(command="bench", which=argv[1]), argv[2:])
     if argv[:1] == ["bench"]:
         args, rest = ap.parse_known_args(argv)
         return cmd_bench(args, rest)
@@ -551,7 +593,7 @@ def _dispatch(argv: list[str]) -> int:
     args = ap.parse_args(argv)
     handlers = {"reconstruct": cmd_reconstruct, "evaluate": cmd_evaluate, "demo": cmd_demo,
                 "skeletons": cmd_skeletons, "basis": cmd_basis, "classify": cmd_classify,
-                "plot": cmd_plot, "train": _cmd_train, "lift": cmd_lift}
+                "plot": cmd_plot, "train": _cmd_train, "lift": cmd_lift, "batch": _cmd_batch}
     return handlers[args.command](args)
 
 

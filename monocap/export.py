@@ -15,12 +15,24 @@ import numpy as np
 
 from .io.atomic import atomic_write
 
-__all__ = ["root_trajectory", "write_json", "write_csv", "csv_text"]
+__all__ = ["interpolate_frames", "root_trajectory", "write_json", "write_csv", "csv_text"]
+
+
+def interpolate_frames(X: np.ndarray) -> np.ndarray:
+    """``(T, ...)`` with the non-finite frames linearly interpolated from the finite ones (held at the ends)."""
+    X = np.array(X, dtype=np.float64)
+    ok = np.isfinite(X).all(axis=tuple(range(1, X.ndim)))
+    if ok.all() or not ok.any():
+        return np.nan_to_num(X)
+    t = np.arange(len(X))
+    flat = X.reshape(len(X), -1)
+    for k in range(flat.shape[1]):
+        flat[~ok, k] = np.interp(t[~ok], t[ok], flat[ok, k])
+    return flat.reshape(X.shape)
 
 
 def root_trajectory(res, image_size, focal: float | None) -> np.ndarray:
     """Root positions ``(T, 3)`` in camera coordinates (metres, y down, z away); see module doc."""
-    from .pipeline import interpolate_frames
     S = interpolate_frames(res.scale[:, None])[:, 0]
     C = interpolate_frames(res.centre)
     if image_size is not None:

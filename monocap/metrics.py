@@ -140,19 +140,30 @@ def thesis_error_e(W_in, W_rec) -> float:
     return float(np.linalg.norm(W_in - W_rec) / W_in.shape[0])
 
 
-def evaluate_all(pred, gt, skeleton: Skeleton, allow_reflection: bool = False) -> dict[str, float]:
-    """Sequence-level metrics (means over frames) as a flat dict of floats, errors in mm."""
+def evaluate_all(pred, gt, skeleton: Skeleton, allow_reflection: bool = False,
+                 joints=None) -> dict[str, float]:
+    """Sequence-level metrics (means over frames) as a flat dict of floats, errors in mm.
+
+    ``joints``: indices of the joints the error metrics compare (default all; e.g. without the
+    joints that were never observed and only filled from a prior); the root is always kept (it
+    anchors the root-relative errors).  Symmetry and bone-length spread use the whole skeleton.
+    """
     pred, gt = _check(pred, gt)
     root = skeleton.root
+    full = pred
+    if joints is not None:
+        sel = sorted(set(int(j) for j in joints) | {root})          # the root anchors MPJPE / N-MPJPE
+        pred, gt, root = pred[..., sel, :], gt[..., sel, :], sel.index(root)
     pa_aligned = procrustes_align(pred, gt, allow_reflection=allow_reflection)
     return {
         "frames": int(np.prod(pred.shape[:-2])),
+        "joints": int(pred.shape[-2]),
         "mpjpe_mm": float(mpjpe(pred, gt, root=root).mean()),
         "pa_mpjpe_mm": float(pa_mpjpe(pred, gt, allow_reflection=allow_reflection).mean()),
         "n_mpjpe_mm": float(n_mpjpe(pred, gt, root=root).mean()),
         "pck3d_150mm_pct": pck3d(pred, gt, allow_reflection=allow_reflection),
         "auc_pct": auc(pred, gt, allow_reflection=allow_reflection),
-        "symmetry_error_mm": float(symmetry_error(pred, skeleton).mean()),
-        "bone_length_std_mm": float(bone_length_std(pred, skeleton).mean()) if pred.ndim == 3 else float("nan"),
+        "symmetry_error_mm": float(symmetry_error(full, skeleton).mean()),
+        "bone_length_std_mm": float(bone_length_std(full, skeleton).mean()) if full.ndim == 3 else float("nan"),
         "thesis_e_pa_mm": float(np.linalg.norm(pa_aligned - gt) / pred.shape[0] * _M_TO_MM),
     }

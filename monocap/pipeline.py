@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .export import interpolate_frames
 from .io.keypoints import Keypoints2D
 from .methods.base import InputError, Reconstruction
 from .skeleton import convert, get_skeleton
@@ -64,19 +65,6 @@ class LiftResult:
     def filled_poses(self) -> np.ndarray:
         """``poses_cam`` with frames that were not lifted interpolated from their neighbours."""
         return interpolate_frames(self.poses_cam)
-
-
-def interpolate_frames(X: np.ndarray) -> np.ndarray:
-    """``(T, ...)`` with the non-finite frames linearly interpolated from the finite ones (held at the ends)."""
-    X = np.array(X, dtype=np.float64)
-    ok = np.isfinite(X).all(axis=tuple(range(1, X.ndim)))
-    if ok.all() or not ok.any():
-        return np.nan_to_num(X)
-    t = np.arange(len(X))
-    flat = X.reshape(len(X), -1)
-    for k in range(flat.shape[1]):
-        flat[~ok, k] = np.interp(t[~ok], t[ok], flat[ok, k])
-    return flat.reshape(X.shape)
 
 
 def _detect_one(det, fr):
@@ -162,6 +150,12 @@ def read_input_keypoints(path: Path) -> Keypoints2D:
 
 #: ``--method`` values of ``monocap lift`` beyond :data:`monocap.methods.METHODS`
 PIPELINE_METHODS = ("auto", "blazepose")
+#: the single-frame learned lifters (refined over time for sequences, fitted to their 2D for photos)
+LIFTERS = ("repnet", "supervised")
+#: what ``--method auto`` lifts with: the lifter the benchmarks show best (README, "Which lifter"):
+#: Human3.6M S9/S11 PA-MPJPE 60.0 (supervised) vs 79.8 mm (RepNet), CMU simulated cameras 90.6 vs
+#: 93.1 mm, LSP label reprojection 0.17 vs 0.16 torso lengths (docs/bench_lsp.md)
+AUTO_LIFTER = "supervised"
 
 
 def _blazepose_reconstruction(kp: Keypoints2D, good: np.ndarray, W: np.ndarray, m: np.ndarray, sk) -> Reconstruction:
@@ -212,25 +206,20 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
         raise InputError(f"{kp.source}: no frame with a person to lift ({T} frame(s); "
                          f"{', '.join(sorted(set(status)))})")
     if method == "auto":
-        method = "repnet"
+        method = AUTO_LIFTER
     if method not in METHODS and method not in PIPELINE_METHODS:
         raise InputError(f"unknown method {method!r}; choose from {', '.join(PIPELINE_METHODS)}, "
                          f"{', '.join(sorted(METHODS))}")
     if refine is None:
-        refine = method == "repnet" and good.sum() >= 3
+        refine = method in LIFTERS and good.sum() >= 3
     timings = {}
     t0 = time.perf_counter()
     Wg, mg = W[good], m[good]
     kwargs = dict(method_options or {})
-    if method == "repnet" and model:
+    if method in LIFTERS and model:
         kwargs["model"] = model
-    if method not in ("repnet", "blazepose"):
-        if good.sum() < 2:
-            raise InputError(f"--method {method} needs a sequence (at least 2 frames with a person); use repnet")
-        never = [sk.joints[j] for j in np.flatnonzero((mg > 0).sum(0) == 0)]
-        if never:
-            raise InputError(f"--method {method} needs every h36m17 joint seen in some frame; never seen: "
-                             f"{', '.join(never)}. --method repnet (the default) lifts frames with missing joints")
+    if method not in (*LIFTERS, "blazepose") and good.sum() < 2:
+        raise InputError(f"--method {method} needs a sequence (at least 2 frames with a person); use repnet")
     if method == "blazepose":
         rec = _blazepose_reconstruction(kp, good, W, m, sk)
     else:
@@ -239,9 +228,12 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     if rec.skeleton.joints != sk.joints:
         raise InputError(f"method {method} returned {rec.skeleton.name!r}, expected h36m17")
     diag = {"method": method, "reprojection_px": rec.diagnostics.get("reprojection_px")}
+    never = [sk.joints[j] for j in np.flatnonzero((mg > 0).sum(0) == 0)]
+    if never:                          # filled from the method's prior; their confidence stays 0
+        diag["unobserved_joints"] = never
     if rec.diagnostics.get("model"):
         diag["model"] = str(rec.diagnostics["model"])
-    if fit_2d and method == "repnet":
+    if fit_2d and method in LIFTERS:
         t0 = time.perf_counter()
         rec = _fit_to_own_2d(rec, Wg, mg, sk, fit_2d_config)
         timings["fit_2d_s"] = time.perf_counter() - t0
@@ -443,7 +435,7 @@ def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, mode
         log(f"interrupted after {kp.interrupted} frame(s): lifting and writing those")
     if photos and refine:
         log("--refine on ignored: photos are lifted one by one (use --mode sequence for frames of one video)")
-    use_fit = (method in ("auto", "repnet")) if fit_2d is None and photos else bool(fit_2d)
+    use_fit = (method in ("auto", *LIFTERS)) if fit_2d is None and photos else bool(fit_2d)
     res = lift_keypoints(kp, method, model=model, refine=False if photos else refine, method_options=method_options,
                          fit_2d=use_fit)
     timings.update(res.timings)

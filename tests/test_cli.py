@@ -52,7 +52,7 @@ def test_input_is_never_overwritten(walk_files, capsys):
     assert inp.read_bytes() == before
 
 
-@pytest.mark.parametrize("case", ["nan", "one_frame", "joint_never_seen", "wrong_joints", "unknown_skeleton",
+@pytest.mark.parametrize("case", ["nan", "one_frame", "wrong_joints", "unknown_skeleton",
                                   "garbage", "missing"])
 def test_bad_input_gives_one_line_error(walk_files, capsys, case):
     d, inp, _ = walk_files
@@ -85,3 +85,24 @@ def test_skeleton_map_listing(capsys):
     assert main(["skeletons", "--map", "mpii16", "h36m17"]) == 0
     text = capsys.readouterr().out
     assert "Spine <- (not available)" in text and "Neck/Nose <- UpperNeck" in text
+
+
+def test_a_joint_never_seen_is_filled_and_not_scored(walk_files, capsys):
+    d, inp, gt = walk_files
+    src = load_monocap_npz(inp)
+    c = np.ones(src["keypoints_2d"].shape[:2])
+    c[:, 5] = 0                                      # LKnee never observed
+    f = d / "nolknee.npz"
+    save_monocap_npz(f, keypoints_2d=src["keypoints_2d"], confidence=c, skeleton="h36m17")
+    out = d / "out.npz"
+    assert main(["reconstruct", str(f), "-o", str(out)]) == 0          # KCS fills it from its prior
+    res = load_monocap_npz(out)
+    assert np.isfinite(res["poses_3d"]).all() and (res["confidence"][:, 5] == 0).all()
+    assert json.loads(str(res["diagnostics_json"]))["unobserved_joints"] == ["LKnee"]
+    capsys.readouterr()
+    assert main(["evaluate", str(out), str(gt), "--json"]) == 0
+    cap = capsys.readouterr()
+    assert "LKnee never observed" in cap.err and json.loads(cap.out.strip().splitlines()[-1])["joints"] == 16
+    # the factorisation baselines cannot: they still refuse, naming the joint
+    assert main(["reconstruct", str(f), "--method", "bregler", "-o", str(d / "b.npz")]) == 2
+    assert "LKnee" in capsys.readouterr().err

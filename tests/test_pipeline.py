@@ -47,8 +47,13 @@ def _openpose_walk(folder: Path, T: int = 30, head: bool = False):
 def test_lift_with_a_sequence_method(tmp_path, capsys):
     from monocap.metrics import pa_mpjpe
     _openpose_walk(tmp_path / "nohead")
-    assert main(["lift", str(tmp_path / "nohead"), "-o", str(tmp_path / "o1"), "--method", "kcs", "-q"]) == 2
-    assert "never seen: Head" in capsys.readouterr().err
+    # the head is never seen: KCS takes it from the skeleton's rest pose; it stays confidence 0 and is named
+    assert main(["lift", str(tmp_path / "nohead"), "-o", str(tmp_path / "o1"), "--method", "kcs", "-q",
+                 "--render", "none"]) == 0
+    rep = json.loads((tmp_path / "o1" / "report.json").read_text())
+    assert "Head" in rep["diagnostics"]["unobserved_joints"]
+    d1 = load_monocap_npz(tmp_path / "o1" / "nohead.npz")
+    assert np.isfinite(d1["poses_3d"]).all() and (d1["confidence"][:, d1["skeleton"].index("Head")] == 0).all()
     gt, sk = _openpose_walk(tmp_path / "op", head=True)
     assert main(["lift", str(tmp_path / "op"), "-o", str(tmp_path / "o2"), "--method", "kcs", "-q",
                  "--render", "none"]) == 0
@@ -65,9 +70,11 @@ def test_lift_openpose_folder_end_to_end(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["lift", str(tmp_path / "op"), "-o", str(out), "-q", "--render", "none"]) == 0
     msg = capsys.readouterr().out
-    assert "30 frame(s) as sequence, 29 lifted with repnet + temporal refinement" in msg and "7: no person" in msg
+    # auto = the supervised baseline (the best lifter in the benchmarks), refined over the sequence
+    assert "30 frame(s) as sequence, 29 lifted with supervised + temporal refinement" in msg and "7: no person" in msg
     rep = json.loads((out / "report.json").read_text())
     assert rep["failed"] == {"7": "no person"} and rep["refined"]
+    assert rep["method"] == "supervised" and rep["model"].endswith("supervised_h36m_sh.safetensors")
     d = load_monocap_npz(out / "op.npz")
     assert d["poses_3d"].shape == (30, 17, 3) and d["skeleton"].name == "h36m17"
     doc = json.loads((out / "op.json").read_text())

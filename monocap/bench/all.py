@@ -33,7 +33,6 @@ the machine's core count.
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import datetime
 import importlib
@@ -47,7 +46,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..cliargs import count, non_negative
+from ..cliargs import OneLineParser, count, non_negative
 from .common import machine_line
 
 __all__ = ["JOBS", "SECTIONS", "Job", "JobResult", "Table", "capture", "compare_reports", "parse_output",
@@ -620,7 +619,7 @@ def build(args, output: Path, plot_dir: Path | None, argv_text: str, echo=None) 
 
 def run(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[3:] if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="monocap bench all", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="monocap bench all", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="each benchmark's quick subset -> docs/RESULTS_quick.md")
     ap.add_argument("--check", action="store_true", help="rerun --quick and compare with the committed "
                     "docs/RESULTS_quick.md (or --output); exit 1 on a changed or missing number")

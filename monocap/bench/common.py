@@ -158,5 +158,10 @@ def print_runtime(results: Sequence[dict], labels: Iterable[str], wall_s: float)
 
 
 def machine_line() -> str:
+    try:
+        import scipy
+        sp = f", scipy {scipy.__version__}"
+    except ImportError:         # pragma: no cover - scipy is a dependency
+        sp = ""
     return (f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, "
-            f"Python {platform.python_version()}, numpy {np.__version__}").replace("  ", " ")
+            f"Python {platform.python_version()}, numpy {np.__version__}{sp}").replace("  ", " ")

@@ -23,16 +23,14 @@ over its frames and camera paths), Human3.6M numbers the mean of the 15 per-acti
 """
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import count
+from ..cliargs import OneLineParser, count
 from ..metrics import mpjpe, pa_mpjpe
 from ..simulate import simulate_observations
 from ..skeleton import (
@@ -52,11 +50,6 @@ GROUPS = ("walk35", "walk (other subjects)", "run/jog", "jump", "jump 13_11")
 NOISE_PX = 5.0
 PERSON_PX = 200.0
 ELEVATIONS = (-10.0, 0.0, 15.0, 30.0, 45.0, 60.0, 75.0)
-
-
-def default_supervised_path() -> Path:
-    from importlib import resources
-    return Path(str(resources.files("monocap") / "models" / "supervised_h36m_sh.safetensors"))
 
 
 def cmu_sequences(quick: bool = False) -> list[Sequence3D]:
@@ -201,8 +194,8 @@ def _h36m(lifters: dict, quick: bool) -> dict:
 
 
 def run(argv: list[str] | None = None) -> int:
-    from ..repnet.lift import default_model_path, load_lifter
-    ap = argparse.ArgumentParser(prog="monocap bench crossdataset", description=__doc__.splitlines()[0])
+    from ..repnet.lift import default_model_path, default_supervised_path, load_lifter
+    ap = OneLineParser(prog="monocap bench crossdataset", description=__doc__.splitlines()[0])
     ap.add_argument("--model-repnet", help="RepNet model (default: the shipped one)")
     ap.add_argument("--model-supervised", help="supervised-baseline model (default: the shipped one)")
     ap.add_argument("--quick", action="store_true", help="Human3.6M S9 four actions; 3 walks + 1 sequence per "

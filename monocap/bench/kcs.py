@@ -18,14 +18,13 @@ selects rows by label substring to keep a run short.
 """
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
 import time
 
 import numpy as np
 
-from ..cliargs import count
+from ..cliargs import OneLineParser, count
 from ..metrics import pa_mpjpe
 from ..methods import reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose
 from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
@@ -85,10 +84,11 @@ def _task(item):
 
 
 def run(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="monocap bench kcs", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="monocap bench kcs", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=count, default=20, help="simulated camera paths (seeds 0..N-1) per CMU sequence")
     ap.add_argument("--conditions", default=",".join(DEFAULT_CONDITIONS),
-                    help="comma list of: " + ", ".join(CONDITIONS) + f" (default: {', '.join(DEFAULT_CONDITIONS)})")
+                    help=("comma list of: " + ", ".join(CONDITIONS) + f" (default: {', '.join(DEFAULT_CONDITIONS)})")
+                    .replace("%", "%%"))
     ap.add_argument("--methods", default=None, help="comma list of substrings; only rows whose label contains "
                     "one of them (default: all rows)")
     ap.add_argument("--no-h36m", action="store_true", help="skip the Human3.6M columns")

@@ -6,21 +6,31 @@ joints (ankles, knees, hips, wrists, elbows, shoulders; neck = shoulder midpoint
 head top, so the head top is not scored).  PCK@0.2: a labelled-visible joint is correct within
 0.2 x the torso size (label distance left shoulder - right hip, the usual LSP convention);
 reported over the detected images and over all 400 (a missed image scores 0).  Every detected
-image is lifted by the shipped RepNet model (coco17 -> h36m17) and its 3D symmetry error
-(Sec. 5.8.3: |left - right| over upper/lower arms, thighs, shins, mm) is reported.
+image is lifted by every shipped lifter next to BlazePose's own 3D (``pose_world_landmarks`` of
+the same detection call, the baseline a user has for free), with ground-truth-free metrics:
 
-    monocap bench lsp [--min-side 0] [--limit 400]
+* symmetry error (Sec. 5.8.3: |left - right| over upper/lower arms, thighs, shins), mm, each pose
+  first scaled to the total bone length of the h36m17 rest pose (one size for every method);
+* reprojection to the LSP *labels* (not the detections): the 12 limb joints after the best
+  weak-perspective camera (least squares, :func:`monocap.camera.estimate_weak_perspective`), mean
+  joint distance in torso lengths (label left shoulder - right hip);
+* left/right depth order: for the 6 joint pairs (shoulders ... ankles), how often a method puts
+  the same side nearer the camera as BlazePose does (no ground truth: agreement, not accuracy);
+* a panel PNG (``--panel``) of example photos: the photo with its labels, then front and side
+  views of every method.  It shows LSP photos, which are research-only: write it outside the
+  repository and do not publish it.
+
+    monocap bench lsp [--min-side 0] [--limit 400] [--panel /tmp/lsp_panel.png] [--examples 8]
 """
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
 import time
 
 import numpy as np
 
-from ..cliargs import count, non_negative_count
+from ..cliargs import OneLineParser, count, non_negative_count
 from .common import machine_line, print_table, require_data
 
 #: LSP joint order -> BlazePose landmark names (neck: mean of the shoulders; head top: none)
@@ -49,13 +59,13 @@ def run(argv: list[str] | None = None) -> int:
     from scipy.io import loadmat
 
     from ..detect import BlazePoseDetector, blazepose_to_coco17
-    from ..metrics import symmetry_error
-    from ..methods import reconstruct_repnet
-    from ..skeleton import convert, get_skeleton
-    ap = argparse.ArgumentParser(prog="monocap bench lsp", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="monocap bench lsp", description=__doc__.splitlines()[0])
     ap.add_argument("--min-side", type=non_negative_count, default=0, help="upscale images so the shorter side is at least this "
                                                           "(0 = as they are)")
     ap.add_argument("--limit", type=count, default=400)
+    ap.add_argument("--panel", help="write a panel PNG of example photos (front / side view of every method); it "
+                    "holds LSP photos (research-only): keep it outside the repository")
+    ap.add_argument("--examples", type=count, default=8, help="photos in the panel (random, seed 0)")
     args = ap.parse_args(argv)
     cmd = "monocap bench lsp " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
     d = require_data("lsp")
@@ -63,7 +73,7 @@ def run(argv: list[str] | None = None) -> int:
     n = min(args.limit, J.shape[2])
     print(f"# monocap bench lsp\n\ncommand: `{cmd.strip()}`  \n{machine_line()}\n")
     hits, total, det_ok = np.zeros(13), np.zeros(13), []
-    coco, cocoC = [], []
+    coco, cocoC, world, kept = [], [], [], []
     t0 = time.perf_counter()
     with BlazePoseDetector(tracking=False) as det:
         for k in range(n):
@@ -90,6 +100,8 @@ def run(argv: list[str] | None = None) -> int:
             p, c = blazepose_to_coco17(P33, V33)
             coco.append(p)
             cocoC.append(c)
+            world.append(det.last_world)
+            kept.append(k)
     t_det = time.perf_counter() - t0
     det_ok = np.array(det_ok)
     # PCK over detected images only: recount the labelled joints of the detected images
@@ -104,14 +116,133 @@ def run(argv: list[str] | None = None) -> int:
     print_table("PCK@0.2 (torso) of BlazePose mapped to LSP joints, %", ["joint", "detected images", "all images"],
                 rows)
     if coco:
-        sk = get_skeleton("h36m17")
-        W, m = convert(np.array(coco), "coco17", "h36m17", np.array(cocoC))
-        keep = (m > 0).sum(1) >= 2
-        t1 = time.perf_counter()
-        rec = reconstruct_repnet(W[keep], sk, m[keep])
-        sym = symmetry_error(rec.poses_3d, sk)
-        print_table(f"RepNet 3D of the {int(keep.sum())} detected images (shipped model; no 3D ground truth)",
-                    ["symmetry error mm: mean", "std", "max", "median", "lift s"],
-                    [[float(sym.mean()), float(sym.std()), float(sym.max()), float(np.median(sym)),
-                      time.perf_counter() - t1]])
+        compare_lifters(np.array(coco), np.array(cocoC), np.array(world), J[:, :, kept], kept, d, args)
     return 0
+
+
+#: LSP label joints (first 12, the limbs) as h36m17 joint names
+LSP_LIMBS_H36M = ("RFoot", "RKnee", "RHip", "LHip", "LKnee", "LFoot", "RWrist", "RElbow", "RShoulder", "LShoulder",
+                  "LElbow", "LWrist")
+_PAIRS = (("LShoulder", "RShoulder"), ("LElbow", "RElbow"), ("LWrist", "RWrist"), ("LHip", "RHip"),
+          ("LKnee", "RKnee"), ("LFoot", "RFoot"))
+
+
+def _one_size(X: np.ndarray, sk) -> np.ndarray:
+    """Each pose scaled so that its total bone length is the h36m17 rest pose's."""
+    from ..skeleton import bone_lengths
+    ref = bone_lengths(sk.rest_pose[None], sk).sum()
+    return X * (ref / np.maximum(bone_lengths(X, sk).sum(-1), 1e-9))[:, None, None]
+
+
+def label_reprojection(X: np.ndarray, labels: np.ndarray, sk) -> np.ndarray:
+    """Per image: mean distance (torso lengths) of the 12 labelled limb joints to the projection of
+    ``X (N, 17, 3)`` through the least-squares weak-perspective camera; ``labels (14, 3, N)`` LSP."""
+    from ..camera import estimate_weak_perspective
+    idx = [sk.index(n) for n in LSP_LIMBS_H36M]
+    lab = np.transpose(labels[:12, :2], (2, 0, 1)).astype(np.float64)
+    vis = (np.transpose(labels[:12, 2], (1, 0)) > 0).astype(np.float64)
+    torso = np.linalg.norm(labels[9, :2] - labels[2, :2], axis=0)
+    Xl = X[:, idx]
+    K, t = estimate_weak_perspective(lab, Xl, vis)
+    err = np.linalg.norm(Xl @ np.swapaxes(K, 1, 2) + t[:, None] - lab, axis=-1)
+    out = (err * vis).sum(1) / np.maximum(vis.sum(1), 1) / np.maximum(torso, 1e-9)
+    return np.where((vis.sum(1) >= 4) & (torso > 0), out, np.nan)
+
+
+def depth_order(Xc: np.ndarray, sk) -> np.ndarray:
+    """``(N, 6)`` True where the left joint of each pair is nearer the camera (camera frame, z away)."""
+    return np.stack([Xc[:, sk.index(a), 2] < Xc[:, sk.index(b), 2] for a, b in _PAIRS], 1)
+
+
+def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
+    """Every shipped lifter, alone and with the per-image fit to its 2D, and BlazePose's own 3D on the
+    detected images; prints the table (module docstring) and optionally the panel."""
+    import time
+
+    from ..detect import blazepose_world_to_h36m17
+    from ..metrics import symmetry_error
+    from ..pipeline import _fit_to_own_2d
+    from ..methods import reconstruct_repnet
+    from ..repnet.lift import default_model_path
+    from ..skeleton import convert, get_skeleton
+    from ..repnet.lift import default_supervised_path
+    sk = get_skeleton("h36m17")
+    W, m = convert(coco, "coco17", "h36m17", cocoC)
+    keep = ((m > 0).sum(1) >= 2) & np.isfinite(world).all((1, 2))
+    W, m, world, labels = W[keep], m[keep], world[keep], labels[:, :, keep]
+    kept = [k for k, ok in zip(kept, keep) if ok]
+    poses, timing = {}, {}
+    for label, model in (("RepNet (shipped)", default_model_path()), ("supervised (shipped)", default_supervised_path())):
+        t0 = time.perf_counter()
+        rec = reconstruct_repnet(W, sk, m, model=model)
+        timing[label] = (time.perf_counter() - t0) / len(W)
+        poses[label] = rec.poses_camera
+        t0 = time.perf_counter()
+        fit = _fit_to_own_2d(rec, W, m, sk)
+        name = label.split(" ")[0] + " + fit to 2D"
+        timing[name] = timing[label] + (time.perf_counter() - t0) / len(W)
+        poses[name] = fit.poses_camera
+    poses["BlazePose world landmarks"] = blazepose_world_to_h36m17(world)
+    timing["BlazePose world landmarks"] = 0.0
+    ref = depth_order(poses["BlazePose world landmarks"], sk)
+    rows, out = [], {}
+    for label, X in poses.items():
+        X = X - X[:, :1]
+        sym = symmetry_error(_one_size(X, sk), sk)
+        rep = label_reprojection(X, labels, sk)
+        agree = 100 * (depth_order(X, sk) == ref).mean()
+        out[label] = {"sym": sym, "rep": rep}
+        rows.append([label, float(np.nanmean(rep)), float(np.nanmedian(rep)), float(sym.mean()), float(np.median(sym)),
+                     agree, 1000 * timing[label]])
+    print_table(f"3D on the {len(W)} detected LSP photos (no 3D ground truth; poses scaled to one size)",
+                ["method", "label reprojection, torso lengths: mean", "median", "symmetry mm: mean", "median",
+                 "L/R depth order = BlazePose %", "ms per image"], rows)
+    print("reprojection: the 12 labelled limb joints after the best weak-perspective camera; BlazePose's depth order "
+          "is the reference of the agreement column (100 % for itself by definition).\n")
+    if args.panel:
+        _panel(args.panel, kept, poses, data_dir, labels, args.examples, sk)
+    return out
+
+
+def _panel(path, kept, poses, data_dir, labels, n, sk) -> None:
+    """Photo + labels, then front (x, y) and side (z, y) views of each method, for ``n`` random photos."""
+    import cv2
+
+    from ..io.atomic import atomic_write
+    from ..plots import _pyplot
+    plt = _pyplot()
+    rng = np.random.default_rng(0)
+    pick = np.sort(rng.choice(len(kept), size=min(n, len(kept)), replace=False))
+    methods = list(poses)
+    fig, axes = plt.subplots(len(pick), 1 + 2 * len(methods), figsize=(2.0 * (1 + 2 * len(methods)), 2.2 * len(pick)))
+    axes = np.atleast_2d(axes)
+    for r, i in enumerate(pick):
+        img = cv2.cvtColor(cv2.imread(str(data_dir / "images" / f"im{kept[i] + 1:05d}.jpg")), cv2.COLOR_BGR2RGB)
+        ax = axes[r, 0]
+        ax.imshow(img)
+        lab = labels[:, :, i]
+        ax.scatter(lab[:12, 0], lab[:12, 1], s=4, c="yellow")
+        ax.set_title(f"im{kept[i] + 1:05d}", fontsize=7)
+        for c, label in enumerate(methods):
+            X = poses[label][i] - poses[label][i][:1]
+            for v, (a, b) in enumerate(((0, 1), (2, 1))):
+                ax = axes[r, 1 + 2 * c + v]
+                for j, p in enumerate(sk.parents):
+                    if p < 0:
+                        continue
+                    col = "#1f5fbf" if j in sk.left else ("#c8322d" if j in sk.right else "#333")
+                    ax.plot([X[p, a], X[j, a]], [X[p, b], X[j, b]], c=col, lw=1.2)
+                ax.set_aspect("equal")
+                ax.invert_yaxis()
+                if r == 0:
+                    ax.set_title(f"{label}\n{'front' if v == 0 else 'side'}", fontsize=6)
+    for ax in axes.ravel():
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.tight_layout()
+    import io
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write(path, lambda fh: fh.write(buf.getvalue()))
+    print(f"panel: {path} ({len(pick)} photos, random seed 0)")

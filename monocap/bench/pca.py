@@ -32,7 +32,6 @@ joint set is not stated in the table).
 """
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
 import time
@@ -40,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import count
+from ..cliargs import OneLineParser, count
 from ..basis import fit_basis
 from ..geometry import procrustes_align
 from ..metrics import pa_mpjpe, thesis_error_e
@@ -320,9 +319,9 @@ def table41(walks, paths: int, workers, test_walks=None) -> None:
 
 
 def run(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="monocap bench pca", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="monocap bench pca", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=count, default=20, help="simulated camera paths (seeds 0..N-1) per sequence")
-    ap.add_argument("--conditions", default="clean", help="comma list of: " + ", ".join(CONDITIONS))
+    ap.add_argument("--conditions", default="clean", help=("comma list of: " + ", ".join(CONDITIONS)).replace("%", "%%"))
     ap.add_argument("--walk-pool", choices=["35", "all"], default="35",
                     help="walk bases from the other subject-35 walks (default) or every other CMU walk")
     ap.add_argument("--quick", action="store_true", help="3 walks, 2 paths, clean only")

@@ -12,14 +12,14 @@ depth-mirrored frames.  Weights were chosen on S1 (``--subjects S1``), never on 
 """
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import count
+from ..cliargs import OneLineParser, count
 from ..metrics import acceleration_error, pa_mpjpe
 from ..skeleton import bone_lengths
 from ..skeleton import get_skeleton
@@ -33,10 +33,10 @@ def _task(item):
     torch.set_num_threads(1)
     from ..methods import reconstruct_repnet
     from ..refine import RefineConfig, refine_sequence
-    name, W, m, G, cfg = item
+    name, W, m, G, cfg, model = item
     sk = get_skeleton("h36m17")
     ej = np.array([j for j, n in enumerate(sk.joints) if n != "Spine"])
-    rec = reconstruct_repnet(W, sk, m)
+    rec = reconstruct_repnet(W, sk, m, model=model)
     t0 = time.perf_counter()
     ref = refine_sequence(W, sk, rec, m, RefineConfig(**cfg))
     dt = time.perf_counter() - t0
@@ -69,11 +69,13 @@ def _eval_skeleton(sk, ej):
 def run(argv: list[str] | None = None) -> int:
     from ..refine import RefineConfig
     from ..repnet.data import h36m_split
-    ap = argparse.ArgumentParser(prog="monocap bench refine", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="monocap bench refine", description=__doc__.splitlines()[0])
     ap.add_argument("--subjects", default="S9,S11")
     ap.add_argument("--actions", help="comma list of actions (default all)")
     ap.add_argument("--quick", action="store_true", help="S9 Walking/Directions/Posing/Photo only")
     ap.add_argument("--workers", type=count, default=None)
+    ap.add_argument("--model", help="lifter model file (default: the shipped RepNet; e.g. the shipped supervised "
+                    "baseline, monocap/models/supervised_h36m_sh.safetensors)")
     for k, v in RefineConfig().__dict__.items():
         ap.add_argument("--" + k.replace("_", "-"), type=type(v) if not isinstance(v, bool) else int, default=v)
     args = ap.parse_args(argv)
@@ -87,7 +89,7 @@ def run(argv: list[str] | None = None) -> int:
     if set(subjects) & {"S9", "S11"} and not set(subjects) <= {"S9", "S11"}:
         raise SystemExit("mix of training and test subjects; tune on S1 (etc.), report on S9,S11")
     sp = h36m_split(require_data("h36m"), subjects, actions)
-    items = [(f"{s}/{a}/cam{c}", W.astype(np.float64), mk.astype(np.float64), G.astype(np.float64), cfg)
+    items = [(f"{s}/{a}/cam{c}", W.astype(np.float64), mk.astype(np.float64), G.astype(np.float64), cfg, args.model)
              for (s, a, c), W, mk, G in zip(sp.names, sp.sh_2d, sp.sh_mask, sp.poses_cam)]
     t0 = time.perf_counter()
     res = parallel_map(_task, items, args.workers, progress="refine bench")
@@ -95,7 +97,7 @@ def run(argv: list[str] | None = None) -> int:
     n = np.array([r["frames"] for r in res], dtype=float)
     rows = []
     for label in ("per-frame", "refined"):
-        rows.append([f"RepNet {label}"] + [float(np.average([r[label][k] for r in res], weights=n))
+        rows.append([f"{'RepNet' if not args.model else Path(args.model).stem} {label}"] + [float(np.average([r[label][k] for r in res], weights=n))
                                             for k in ("pa", "bone_std", "accel")])
     print_table(f"Human3.6M {','.join(subjects)} SH 2D: {len(res)} sequence-camera pairs, {int(n.sum())} frames "
                 f"(frame-weighted means)", ["method", "PA-MPJPE mm", "bone-length std mm", "accel. error mm/f^2"],

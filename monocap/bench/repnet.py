@@ -10,13 +10,12 @@ subject of an action; the average is the mean of the 15 per-action means.
 """
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import non_negative_count
+from ..cliargs import OneLineParser, non_negative_count
 from ..metrics import mpjpe, pa_mpjpe, pck3d, symmetry_error
 from ..skeleton import get_skeleton
 from .common import machine_line, print_table, require_data
@@ -104,7 +103,7 @@ def _row(label, res: dict, actions) -> list:
 
 def run(argv: list[str] | None = None) -> int:
     from ..repnet.lift import default_model_path, load_lifter
-    ap = argparse.ArgumentParser(prog="monocap bench repnet", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="monocap bench repnet", description=__doc__.splitlines()[0])
     ap.add_argument("--model", help="model trained on Stacked-Hourglass 2D (default: the shipped model)")
     ap.add_argument("--model-gt", help="model trained on ground-truth 2D (RepNet+2DGT rows, Table 5.6)")
     ap.add_argument("--model-nokcs", help="model trained without the KCS layer (RepNet-noKCS rows, Table 5.5)")
@@ -201,7 +200,7 @@ def run(argv: list[str] | None = None) -> int:
               f"(kept in every number above)")
     angles = [float(a) for a in args.rotations.split(",") if a.strip()]
     if angles:
-        from .crossdataset import default_supervised_path
+        from ..repnet.lift import default_supervised_path
         lifters = {"RepNet (SH)": sh}
         sup = args.supervised or default_supervised_path()
         if Path(sup).is_file():

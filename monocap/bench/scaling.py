@@ -40,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import count, non_negative_count, positive
+from ..cliargs import OneLineParser, count, non_negative_count, positive
 from .common import machine_line, print_table
 
 __all__ = ["BATCHES", "FRAMES", "batch_table", "measure", "plot_scaling", "print_scaling", "run", "scaling_table",
@@ -243,7 +243,7 @@ def plot_scaling(path, rows: list[dict], batches: list[dict]) -> Path:
 
 def run(argv: list[str] | None = None) -> int:
     from ..methods import METHODS
-    ap = argparse.ArgumentParser(prog="monocap bench scaling", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="monocap bench scaling", description=__doc__.splitlines()[0])
     ap.add_argument("--methods", default=None, help="comma list (default: every method of monocap.methods.METHODS)")
     ap.add_argument("--frames", default=",".join(map(str, FRAMES)), help="sequence lengths")
     ap.add_argument("--batches", default=",".join(map(str, BATCHES)), help="repnet batch sizes ('' = none)")

@@ -14,7 +14,6 @@ with tracking, RepNet, temporal refinement, every export, the side-by-side MP4):
 """
 from __future__ import annotations
 
-import argparse
 import shlex
 import sys
 import tempfile
@@ -23,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import count
+from ..cliargs import OneLineParser, count
 from .common import machine_line, print_table
 
 FIXTURE = Path(__file__).resolve().parents[2] / "tests" / "data" / "astronaut_256.jpg"
@@ -73,7 +72,7 @@ def _lsp_clip(path: Path, frames: int, fps: float = 30.0) -> Path | None:
 
 def run(argv: list[str] | None = None) -> int:
     from ..pipeline import run_lift
-    ap = argparse.ArgumentParser(prog="monocap bench video", description=__doc__.splitlines()[0])
+    ap = OneLineParser(prog="monocap bench video", description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=count, default=300)
     ap.add_argument("--no-render", action="store_true", help="skip the MP4 render stage")
     args = ap.parse_args(argv)

@@ -5,7 +5,7 @@ from .baselines import reconstruct_mean_depth, reconstruct_mean_pose
 from .kcs import reconstruct_kcs
 from .nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from .pca import reconstruct_pca, reconstruct_pca_periodic
-from .repnet import reconstruct_repnet
+from .repnet import reconstruct_repnet, reconstruct_supervised
 
 METHODS = {
     "kcs": reconstruct_kcs,
@@ -14,6 +14,7 @@ METHODS = {
     "pca": reconstruct_pca,
     "pca-periodic": reconstruct_pca_periodic,
     "repnet": reconstruct_repnet,
+    "supervised": reconstruct_supervised,
     "bregler": reconstruct_bregler,
     "akhter-dct": reconstruct_akhter_dct,
     "dai": reconstruct_dai,
@@ -35,5 +36,5 @@ METHODS["pca-auto"] = reconstruct_pca_auto
 
 __all__ = ["InputError", "Reconstruction", "check_observations", "reconstruct_kcs", "reconstruct_mean_pose",
            "reconstruct_mean_depth", "reconstruct_pca",
-           "reconstruct_pca_periodic", "reconstruct_pca_auto", "reconstruct_repnet", "reconstruct_bregler",
+           "reconstruct_pca_periodic", "reconstruct_pca_auto", "reconstruct_repnet", "reconstruct_supervised", "reconstruct_bregler",
            "reconstruct_akhter_dct", "reconstruct_dai", "METHODS"]

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import InputError
 from ..skeleton import Skeleton
 
-__all__ = ["Reconstruction", "check_observations", "InputError", "single_blas_thread"]
+__all__ = ["Reconstruction", "check_observations", "InputError", "single_blas_thread", "unobserved_joints"]
 
 
 def single_blas_thread(fn):
@@ -114,3 +114,9 @@ def check_observations(keypoints_2d, skeleton: Skeleton, confidence=None, *, min
     if not (spread > 1e-18 * max(float(np.abs(W).max()), 1.0) ** 2).any():
         raise InputError(f"{name}: in every frame the visible joints lie on one point; there is no pose to lift")
     return W, m
+
+
+def unobserved_joints(mask: np.ndarray, skeleton: Skeleton) -> list[str]:
+    """Names of the joints with confidence 0 in every frame of ``mask (T, J)``: a method that accepts
+    them (``allow_unobserved``) fills them from its prior; they are not scored as observed."""
+    return [skeleton.joints[j] for j in np.flatnonzero((np.asarray(mask) > 0).sum(0) == 0)]

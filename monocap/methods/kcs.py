@@ -32,12 +32,13 @@ bone lengths themselves.
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 
 from ..camera import camera_rotation, camera_scale, estimate_weak_perspective, weak_perspective_project
 from ..skeleton import Skeleton
-from .base import InputError, Reconstruction, check_observations, single_blas_thread
+from .base import InputError, Reconstruction, check_observations, single_blas_thread, unobserved_joints
 
 __all__ = ["reconstruct_kcs", "initial_cameras"]
 
@@ -133,7 +134,10 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         ``rank`` per shape step, ``noise_px`` (estimated), ``lam`` (used), ``runtime_s``.
     """
     t_start = time.perf_counter()
-    W, m = check_observations(keypoints_2d, skeleton, confidence)
+    # a joint never observed keeps the initial pose's bone direction, its depth and length set by the
+    # bone step like any other (measured: walk35 seed 0 without Spine 29.8 mm on the other 16 joints,
+    # 29.9 with it)
+    W, m = check_observations(keypoints_2d, skeleton, confidence, allow_unobserved=True)
     T, J, _ = W.shape
     if initial_pose is None:
         if skeleton.rest_pose is None:
@@ -226,7 +230,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     # back to input pixels: x = spread * (X K^T + t) + mu
     K_px = K * spread
     t_px = tr * spread + mu
-    diag = {"method": "kcs", "reprojection_px": history, "rank": ranks, "iterations": len(ranks),
+    diag = {"method": "kcs", "unobserved_joints": unobserved_joints(m, skeleton), "reprojection_px": history, "rank": ranks, "iterations": len(ranks),
             "noise_px": noise_px, "lam": lam_used, "camera_regime": regime, "runtime_s": time.perf_counter() - t_start,
             "options": {"lam": lam, "noise_lam": noise_lam, "iterations": iterations,
                         "svt_iterations": svt_iterations, "bone_step": bone_step, "length_slack": length_slack,
@@ -307,7 +311,8 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     obs = (Wn[:, Ch] - Wn[:, P]) / s[:, None, None]      # (T, b, 2) observed image-plane bones
     bxy = np.where(both[..., None], obs_weight * obs + (1 - obs_weight) * b3[..., :2], b3[..., :2])
     lxy2 = (bxy ** 2).sum(-1)
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)          # a bone never seen: no percentile (NaN)
         q90 = np.nanpercentile(np.where(both, np.sqrt(lxy2), np.nan), 90, axis=0)
     L = np.maximum(np.median(np.linalg.norm(b3, axis=-1), axis=0), np.nan_to_num(q90, nan=0.0))
     z = b3[..., 2]

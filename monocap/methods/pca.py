@@ -44,7 +44,7 @@ import numpy as np
 from .. import basis as _basis   # module import: monocap.basis imports monocap.methods.base
 from ..camera import camera_scale, estimate_weak_perspective, weak_perspective_project
 from ..skeleton import Skeleton
-from .base import InputError, Reconstruction, check_observations, single_blas_thread
+from .base import InputError, Reconstruction, check_observations, single_blas_thread, unobserved_joints
 
 __all__ = ["reconstruct_pca", "reconstruct_pca_periodic", "periodic_init", "periodic_coefficients"]
 
@@ -59,7 +59,8 @@ def _prepare(keypoints_2d, skeleton, confidence, basis, k=None):
         if isinstance(k, bool) or int(k) != k or not 1 <= k <= basis.k:
             raise InputError(f"k: the basis has {basis.k} base poses; k must be an integer in 1..{basis.k}, got {k!r}")
         basis = basis.truncated(int(k))
-    W, m = check_observations(keypoints_2d, skeleton, confidence)
+    # a joint never observed is taken from the basis (its mean pose and base poses), like any missing one
+    W, m = check_observations(keypoints_2d, skeleton, confidence, allow_unobserved=True)
     _basis.check_basis_skeleton(basis, skeleton)
     mu = (W * m[..., None]).sum((0, 1)) / m.sum()
     spread = np.sqrt(((W - mu) ** 2 * m[..., None]).sum() / m.sum())
@@ -266,7 +267,7 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     X = basis.poses(theta)
     it = len(objective)
     t = _translations(W, m, X, K)
-    diag = {"method": "pca", "reprojection_px": history, "objective": objective, "iterations": it,
+    diag = {"method": "pca", "unobserved_joints": unobserved_joints(m, skeleton), "reprojection_px": history, "objective": objective, "iterations": it,
             "coefficients": theta.tolist(), "runtime_s": time.perf_counter() - t_start,
             "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
             "options": {"beta": beta, "gamma": gamma, "relative_variance": relative_variance,
@@ -402,7 +403,7 @@ def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confi
     om, phi = np.where(neg, -om, om), np.where(neg, np.pi - phi, phi)
     phi = np.angle(np.exp(1j * phi))
     t = _translations(W, m, X, K)
-    diag = {"method": "pca-periodic", "reprojection_px": history, "init_steps": n_init, "objective": objective,
+    diag = {"method": "pca-periodic", "unobserved_joints": unobserved_joints(m, skeleton), "reprojection_px": history, "init_steps": n_init, "objective": objective,
             "iterations": it,
             "alpha": alpha.tolist(), "omega": om.tolist(), "phi": phi.tolist(),
             "offset": (x[3 * k:] if offset else np.zeros(k)).tolist(), "coefficients": theta.tolist(),

@@ -15,7 +15,7 @@ import numpy as np
 from ..skeleton import Skeleton, convert
 from .base import InputError, Reconstruction, check_observations
 
-__all__ = ["reconstruct_repnet"]
+__all__ = ["reconstruct_repnet", "reconstruct_supervised"]
 
 
 def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, model=None,
@@ -55,3 +55,17 @@ def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, mod
     rpx = float((err * vis).sum() / max(vis.sum(), 1))
     return Reconstruction(X, cams, centre, msk, {"reprojection_px": [rpx], "model": lifter.path,
                                                  "lift_s": dt, "frames_per_s": len(W) / max(dt, 1e-9)})
+
+
+def reconstruct_supervised(keypoints_2d, skeleton: Skeleton, confidence=None, *, model=None,
+                           batch_size: int = 8192) -> Reconstruction:
+    """Lift frame by frame with the shipped supervised baseline (Martinez et al. 2017 recipe, trained
+    on paired Human3.6M data; ``monocap/models/MODEL_CARD.md``) or another supervised ``model``
+    file: :func:`reconstruct_repnet` with that model (the same input handling and output)."""
+    if model is None:
+        try:
+            from ..repnet.lift import default_supervised_path
+        except ImportError as e:
+            raise InputError(f"--method supervised needs PyTorch ({e}); pip install torch==2.13.0") from None
+        model = default_supervised_path()
+    return reconstruct_repnet(keypoints_2d, skeleton, confidence, model=model, batch_size=batch_size)

@@ -17,8 +17,11 @@ network's proportions but is symmetric.  The depth the 2D cannot decide stays th
 (``w_prior``); the 2D term pulls only the image-plane components that the detections support.
 
 Full-batch L-BFGS in torch (the energy is a sum of per-image energies, so one solve refines a whole
-batch); gradients by autograd.  The weights are chosen on Human3.6M training subjects only
-(``docs/bench_repnet.md``).
+batch); gradients by autograd; about 1 ms per image.  The weights were chosen on 3,000 frames of the
+held-out sequences of the training subjects (S5 Photo 2, S6 Sitting 1, S8 Eating 1; never S9/S11),
+on the shipped supervised baseline's output: PA-MPJPE 57.17 -> 56.72 mm, symmetry 98.0 -> 0.6 mm,
+mean reprojection 14.5 -> 9.5 px (``w_2d`` 3 pulls harder to the noisy detections and costs
+accuracy: 59.9 mm at ``w_prior`` 0.3).
 """
 from __future__ import annotations
 
@@ -38,7 +41,7 @@ class Fit2DConfig:
 
     w_2d: float = 1.0
     w_bone: float = 10.0
-    w_prior: float = 0.3
+    w_prior: float = 1.0
     w_cam: float = 1.0
     iterations: int = 40
 

@@ -13,14 +13,20 @@ from ..skeleton import Skeleton, skeleton_from_json
 from .data import normalise_2d, rotate_2d, upright_rotation
 from .store import FORMAT, load_model, read_header
 
-__all__ = ["Lifter", "RepNetLifter", "default_model_path", "load_lifter"]
+__all__ = ["Lifter", "RepNetLifter", "default_model_path", "default_supervised_path", "load_lifter"]
 
 DEFAULT_MODEL = "repnet_h36m_sh.safetensors"
+SUPERVISED_MODEL = "supervised_h36m_sh.safetensors"
 
 
 def default_model_path() -> Path:
     """The shipped model (trained on Human3.6M S1/5/6/7/8 Stacked-Hourglass 2D; see MODEL_CARD.md)."""
     return Path(str(resources.files("monocap") / "models" / DEFAULT_MODEL))
+
+
+def default_supervised_path() -> Path:
+    """The shipped supervised baseline (Martinez et al. 2017 recipe, paired Human3.6M S1/5/6/7/8; MODEL_CARD.md)."""
+    return Path(str(resources.files("monocap") / "models" / SUPERVISED_MODEL))
 
 
 class Lifter:

@@ -316,12 +316,18 @@ def test_a_single_frame_is_rejected():
         reconstruct_kcs(W[:1], sk, c[:1])
 
 
-def test_a_joint_missing_in_every_frame_is_rejected():
+def test_a_joint_missing_in_every_frame_is_filled_from_the_prior():
     W, c, sk = _good_input()
-    c[:, sk.index("LWrist")] = 0.0
-    W[:, sk.index("LWrist")] = np.nan
-    with pytest.raises(InputError, match=r"'LWrist' missing in every frame"):
-        reconstruct_kcs(W, sk, c)
+    j = sk.index("LWrist")
+    c[:, j] = 0.0
+    W[:, j] = np.nan
+    rec = reconstruct_kcs(W, sk, c)
+    assert rec.diagnostics["unobserved_joints"] == ["LWrist"]
+    assert np.isfinite(rec.poses_3d).all()
+    # the forearm keeps a plausible length: within 30 % of the rest pose's
+    fore = np.linalg.norm(rec.poses_3d[:, j] - rec.poses_3d[:, sk.index("LElbow")], axis=-1)
+    rest = np.linalg.norm(sk.rest_pose[j] - sk.rest_pose[sk.index("LElbow")])
+    assert np.all(np.abs(np.median(fore) / rest - 1) < 0.3)
 
 
 def test_a_skeleton_without_rest_pose_needs_an_initial_pose():

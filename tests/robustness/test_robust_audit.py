@@ -186,3 +186,34 @@ def test_binary_skeleton_file(workdir, capsys):
     (workdir / "sk.bin").write_bytes(bytes(range(256)))
     assert_clean_failure(["reconstruct", "in.npz", "--skeleton-file", "sk.bin", "-o", "o.npz"], capsys, workdir,
                          contains="sk.bin")
+
+
+@pytest.mark.parametrize("name", ["kcs", "pca", "repnet", "refine", "lsp", "video", "crossdataset", "scaling", "all"])
+def test_bench_help_lists_the_benchmarks_own_options(capsys, name):
+    from monocap.cli import main
+    with pytest.raises(SystemExit) as e:
+        main(["bench", name, "-h"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    assert f"usage: monocap bench {name}" in out and "--" in out.split("usage:")[1]
+
+
+def test_lift_options_that_do_not_apply(workdir, capsys):
+    assert_clean_failure(["lift", "in.npz", "-o", "o", "--method", "kcs", "--basis", "walk"], capsys, workdir,
+                         contains="--basis applies")
+    assert_clean_failure(["lift", "in.npz", "-o", "o", "--method", "kcs", "--model", "m.safetensors"], capsys,
+                         workdir, contains="--model applies")
+
+
+def test_an_internal_error_is_one_line_and_exit_1(workdir, capsys, monkeypatch):
+    import monocap.methods as methods
+
+    def bug(*a, **k):
+        raise TypeError("something nobody expected\nsecond line")
+    monkeypatch.setitem(methods.METHODS, "kcs", bug)
+    line = assert_clean_failure(["reconstruct", "in.npz", "-o", "o.npz"], capsys, workdir, status=1,
+                                contains="internal error")
+    assert "TypeError: something nobody expected" in line and "MONOCAP_DEBUG" in line
+    monkeypatch.setenv("MONOCAP_DEBUG", "1")
+    with pytest.raises(TypeError):
+        run_cli(["reconstruct", "in.npz", "-o", "o.npz"], capsys)

@@ -193,3 +193,13 @@ def test_bench_all_quick_kcs_matches_thesis_columns(tmp_path, monkeypatch):
     assert "| 4.2 walk35 [clean]: KCS (monocap)" in text and "18.94" in text
     assert "command: `monocap bench kcs --quick --no-h36m --methods 'KCS (monocap)' --workers 1`" in text
     assert compare_reports(text, text) == ([], [])
+
+
+def test_check_only_requires_the_ill_conditioned_rows_to_be_present():
+    from monocap.bench.all import CHECK_UNSTABLE_ROWS
+    assert CHECK_UNSTABLE_ROWS.search("[17] Dai 2012, K=3 (monocap)#1") and CHECK_UNSTABLE_ROWS.search("dai#2")
+    assert not CHECK_UNSTABLE_ROWS.search("KCS (monocap)#1")
+    ref = "## Table 4.2: x\n\n#### t\n\n| m | walk |\n|---|---|\n| [17] Dai 2012, K=3 (monocap) | 82.93 |\n| KCS | 24.51 |\n"
+    assert compare_reports(ref, ref.replace("82.93", "77.36"))[0] == []
+    assert compare_reports(ref, ref.replace("82.93", "-"))[0]                 # not a number: fails
+    assert compare_reports(ref, ref.replace("24.51", "25.51"))[0]             # the others are compared

@@ -454,6 +454,12 @@ def parse_report(text: str) -> dict[tuple[str, ...], str]:
 #: digits can move with the linear-algebra library; networks run in float32.
 CHECK_REL_TOLERANCE: dict[str, float] = {"Table 4.1:": 2e-3, "Table 4.2:": 2e-3}
 CHECK_REL_TOLERANCE_DEFAULT = 1e-3
+#: Rows whose numbers ``--check`` requires to be present and finite but does not compare: Dai et
+#: al. 2012 [17] on these inputs picks its corrective Gram matrix from a null space whose boundary
+#: singular values are not separated (0.0099 | 0.0096 on the embedded walk), so round-off decides
+#: the result: the same commit, numpy and scipy gave Table 4.1 jump 3.931 and 4.245 cm in two fresh
+#: environments, Table 4.2 jump 82.93 and 77.36 mm, the scaling table 80.18 and 46.47 mm.
+CHECK_UNSTABLE_ROWS = re.compile(r"Dai 2012|^dai#")
 
 
 def _last_digit_unit(s: str) -> float:
@@ -484,6 +490,10 @@ def compare_reports(reference: str, new: str, tolerance: float = 0.0) -> tuple[l
         where = " / ".join(k for k in key if k)
         if key not in cur:
             bad.append(f"missing: {where} (was {v})")
+            continue
+        if CHECK_UNSTABLE_ROWS.search(key[3]):
+            if _num(cur[key]) is None:
+                bad.append(f"changed: {where}: reference {v}, now {cur[key]} (not a finite number)")
             continue
         allowed = check_tolerance(key[0], v, tolerance)
         if _num(cur[key]) is None or abs(_num(cur[key]) - _num(v)) > allowed * (1 + 1e-9):
@@ -683,5 +693,7 @@ def run(argv: list[str] | None = None) -> int:
     print(f"bench all --check: {len(bad)} mismatch(es), {len(added)} new number(s) against {output} "
           f"(each number within one unit of its last digit or a relative {CHECK_REL_TOLERANCE_DEFAULT:g} "
           f"({', '.join(f'{k[:-1]} {v:g}' for k, v in CHECK_REL_TOLERANCE.items())})"
-          + (f", or {args.tolerance:g}" if args.tolerance else "") + "; timing columns not compared)")
+          + (f", or {args.tolerance:g}" if args.tolerance else "")
+          + "; timing columns not compared; Dai 2012 rows only checked for presence: ill-conditioned, see "
+            "CHECK_UNSTABLE_ROWS)")
     return 1 if bad or rc else 0

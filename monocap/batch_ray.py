@@ -70,6 +70,7 @@ class RayEngine:
         self._actors: list = []
         self._started_ray = False
         self._n = None
+        self.start_timeout_s = 600.0
 
     def describe(self) -> str:
         where = f"Ray cluster at {self.address}" if self.address else "local Ray instance"
@@ -84,7 +85,11 @@ class RayEngine:
             if self.address:
                 ray.init(address=self.address, log_to_driver=False, logging_level=logging.WARNING)
             else:
-                ray.init(num_cpus=self.workers or os.cpu_count() or 1, **kw)
+                # Ray starts its workers at nice 15 so that its own daemons keep their CPU; on an instance of
+                # its own the batch is the only work, and the workers run at the local pool's priority
+                # (at nice 15 a worker yields its core to anything else running on the machine)
+                cfg = {} if "RAY_worker_niceness" in os.environ else {"_system_config": {"worker_niceness": 0}}
+                ray.init(num_cpus=self.workers or os.cpu_count() or 1, **kw, **cfg)
         except (ConnectionError, TimeoutError, RuntimeError, ValueError) as e:
             where = f"the Ray cluster at {self.address}" if self.address else "a local Ray instance"
             raise InputError(f"--engine ray: cannot start or reach {where}: {one_line_error(e)}") from None
@@ -103,7 +108,13 @@ class RayEngine:
         per = 1.0 if n <= cpus else cpus / n
         actor = ray.remote(_LiftWorker).options(num_cpus=per, max_restarts=-1, max_task_retries=self.max_retries)
         self._actors = [actor.remote(job, fn) for _ in range(n)]
-        ray.get([a.ready.remote() for a in self._actors])
+        refs = [a.ready.remote() for a in self._actors]
+        ready, _ = ray.wait(refs, num_returns=len(refs), timeout=self.start_timeout_s)
+        if len(ready) < len(refs):
+            raise InputError(f"--engine ray: {len(refs) - len(ready)} of {len(refs)} worker(s) did not start within "
+                             f"{self.start_timeout_s:.0f} s (is the cluster short of CPUs or memory? `ray status` "
+                             f"shows it); give fewer --workers")
+        ray.get(ready)             # a worker that failed to start raises here
 
     def run(self, items: Sequence[Item], on_record: Callable[[dict, int], None]) -> None:
         """Lift ``items``, the next one to each actor that finishes; ``on_record`` as each comes back."""

@@ -112,3 +112,19 @@ def test_ray_item_that_kills_every_worker_fails_alone(tmp_path):
     assert recs["poison.npz"]["status"] == "failed" and "worker process died on each of 2 attempt(s)" in \
         recs["poison.npz"]["error"]
     assert recs["good.npz"]["status"] == "ok"             # on the restarted worker
+
+
+def _with_niceness(item: dict, job: dict) -> dict:
+    return {**process_item(item, job), "nice": os.nice(0)}
+
+
+def test_ray_engine_starts_and_stops_its_own_instance(tmp_path):
+    """Without a running instance the engine starts a local one (workers at nice 0, like the local
+    pool, not Ray's 15) and shuts it down again.  Last in the module: it ends the module's instance."""
+    ray.shutdown()
+    kp = _keypoints(tmp_path / "in" / "walk.npz")
+    opts = {"method": "kcs", "model": None, "basis": None, "mode": "auto", "refine": "auto", "fit_2d": "auto",
+            "focal": None, "fps": None, "render": "none", "tracking": "auto"}
+    s = run_batch([str(kp)], tmp_path / "out", opts, engine=RayEngine(workers=1), progress=False, fn=_with_niceness)
+    assert [r["status"] for r in s.records] == ["ok"] and s.records[0]["nice"] == 0
+    assert not ray.is_initialized()

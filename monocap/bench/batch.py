@@ -178,11 +178,15 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--engines", default="local,ray", help="comma list of local, ray (default both)")
     ap.add_argument("--workers", default="1,2", help="comma list of worker counts (default 1,2)")
     ap.add_argument("--seed", type=non_negative_count, default=0, help="first camera-path seed (default 0)")
+    ap.add_argument("--workloads", default="kcs,repnet,videos", help="comma list of kcs, repnet, videos (default all)")
     ap.add_argument("--repeat", type=count, default=1, help="runs of each configuration, the fastest kept (default 1)")
     ap.add_argument("--quick", action="store_true", help="10 files of 100 frames, 4 clips of 10 frames, 20 memory items")
     args = ap.parse_args(argv)
     if args.quick:
         args.items, args.frames, args.videos, args.video_frames, args.memory_items = 10, 100, min(args.videos, 4), 10, 20
+    loads = [x.strip() for x in args.workloads.split(",") if x.strip()]
+    if not loads or set(loads) - {"kcs", "repnet", "videos"}:
+        ap.error(f"--workloads: give a comma list of kcs, repnet, videos, got {args.workloads!r}")
     engines = [e.strip() for e in args.engines.split(",") if e.strip()]
     for e in engines:
         if e not in ("local", "ray"):
@@ -210,9 +214,11 @@ def run(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="monocap-bench-batch-") as tmp:
         tmp = Path(tmp)
         kp = make_keypoint_files(tmp / "keypoints", args.items, args.frames, args.seed)
-        work = [(f"{args.items} keypoint files x {args.frames} frames, KCS", kp, _options("kcs", "none")),
-                (f"{args.items} keypoint files x {args.frames} frames, RepNet", kp, _options("repnet", "none"))]
-        if videos:
+        work = []
+        for method, name in (("kcs", "KCS"), ("repnet", "RepNet")):
+            if method in loads:
+                work.append((f"{args.items} keypoint files x {args.frames} frames, {name}", kp, _options(method, "none")))
+        if videos and "videos" in loads:
             work.append((f"{videos} videos x {args.video_frames} frames, all outputs",
                          make_videos(tmp / "videos", videos, args.video_frames), _options("auto", "auto")))
         k = 0

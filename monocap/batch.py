@@ -43,8 +43,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
-from .cliargs import check_output, count, non_negative_count
+from .cliargs import add_lift_options, check_lift_options, check_output, count, non_negative_count
 from .errors import InputError, Terminated
+from .methods.base import THREAD_VARS as _THREAD_VARS
+from .methods.base import single_thread_environment
 
 __all__ = ["Item", "Ledger", "LocalEngine", "BatchSummary", "discover_items", "assign_stems", "lift_options",
            "is_complete", "init_worker", "process_item", "run_batch", "make_engine", "add_batch_parser",
@@ -53,7 +55,6 @@ __all__ = ["Item", "Ledger", "LocalEngine", "BatchSummary", "discover_items", "a
 LEDGER_NAME = "batch.jsonl"
 _KEYPOINT_SUFFIXES = {".json", ".npz"}
 _TMP_TAG, _OLD_TAG = ".batch-tmp-", ".batch-old-"
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def _media_suffixes():
@@ -262,10 +263,7 @@ class Ledger:
 def lift_options(args) -> dict:
     """The ``monocap lift`` options of parsed ``args`` as a JSON-able dict (paths made absolute, so that
     every worker, on any node, reads the same file); the same checks as ``monocap lift``."""
-    if args.basis and args.method not in ("pca", "pca-periodic"):
-        raise InputError(f"--basis applies to --method pca and pca-periodic, not {args.method}")
-    if args.model and args.method not in ("auto", "repnet", "supervised"):
-        raise InputError(f"--model applies to --method auto, repnet and supervised, not {args.method}")
+    check_lift_options(args)
     model = basis = None
     if args.model:
         if not Path(args.model).is_file():
@@ -497,18 +495,10 @@ class LocalEngine:
         import multiprocessing as mp
         ctx = mp.get_context("spawn")
         parent, child = ctx.Pipe()
-        saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-        os.environ.update({k: "1" for k in _THREAD_VARS})     # seen by the child before it imports numpy
-        try:
+        with single_thread_environment():      # seen by the child before it imports numpy
             p = ctx.Process(target=_local_worker_main, args=(child, self._job, self._fn), daemon=True,
                             name="monocap-batch-worker")
             p.start()
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
         child.close()
         return _Proc(p, parent)
 
@@ -729,7 +719,6 @@ def _progress_bar(total: int, on: bool):
 
 def add_batch_parser(sub) -> None:
     """``monocap batch``: its own options, then every ``monocap lift`` option."""
-    from .cli import add_lift_options
     p = sub.add_parser("batch", help="`monocap lift` over many inputs (files, folders, @list.txt) on a local "
                                      "process pool or a Ray cluster; resumable")
     p.add_argument("input", nargs="+", help="files, folders (each video, keypoint file, monocap npz and folder of "

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cliargs import OneLineParser, check_output, count, fraction, non_negative, non_negative_count, number, positive
+from .cliargs import (OneLineParser, add_lift_options, check_lift_options, check_output, count, fraction,
+                      non_negative, non_negative_count, number, positive)
 from .errors import InputError, Terminated
 
 __all__ = ["main"]
@@ -339,14 +340,10 @@ def cmd_plot(args) -> int:
 
 def cmd_lift(args) -> int:
     from .pipeline import run_lift
-    for inp in args.input:
-        check_output(args.output, inp, folder=True)
+    check_output(args.output, args.input, folder=True)
     refine = None if args.refine == "auto" else args.refine == "on"
     fit_2d = None if args.fit_2d == "auto" else args.fit_2d == "on"
-    if args.basis and args.method not in ("pca", "pca-periodic"):
-        raise InputError(f"--basis applies to --method pca and pca-periodic, not {args.method}")
-    if args.model and args.method not in ("auto", "repnet", "supervised"):
-        raise InputError(f"--model applies to --method auto, repnet and supervised, not {args.method}")
+    check_lift_options(args)
     opts = {"basis": args.basis} if args.basis else {}
     inputs = args.input if len(args.input) > 1 else args.input[0]
     rep = run_lift(inputs, args.output, method=args.method, model=args.model, method_options=opts,
@@ -384,35 +381,6 @@ BENCHMARKS = ("kcs", "pca", "repnet", "refine", "lsp", "video", "batch", "crossd
 def cmd_bench(args, rest) -> int:
     import importlib
     return importlib.import_module(f".bench.{args.which}", __package__).run(rest)
-
-
-def add_lift_options(p: argparse.ArgumentParser) -> None:
-    """The options of ``monocap lift`` after INPUT and -o (shared with ``monocap batch``)."""
-    p.add_argument("--method", choices=["auto", "supervised", "repnet", "blazepose", "kcs", "pca", "pca-periodic",
-                                        "mean-pose"],
-                   default="auto", help="auto = the single-frame lifter the benchmarks show best (today the supervised "
-                   "baseline; README 'Which lifter'), refined over the sequence when there are >= 3 frames, fitted to "
-                   "its 2D for photos; supervised / repnet = that lifter; blazepose = BlazePose's own 3D (world "
-                   "landmarks) from the same detection, a baseline; kcs, pca, ... = a sequence method")
-    p.add_argument("--mode", choices=["auto", "sequence", "photos"], default="auto",
-                   help="sequence: frames of one video (tracked, refined over time); photos: unrelated images, each "
-                        "lifted alone; auto: a video, a keypoint file and a folder of numbered frames of one size "
-                        "are sequences, single or several image files and other folders photos")
-    p.add_argument("--fit-2d", choices=["auto", "on", "off"], default="auto",
-                   help="refine each RepNet pose towards its own 2D keeping symmetric bone lengths "
-                        "(monocap.repnet.fit2d); auto = on for photos")
-    p.add_argument("--refine", choices=["auto", "on", "off"], default="auto",
-                   help="temporal refinement of per-frame RepNet (monocap.refine); auto = on for sequences")
-    p.add_argument("--model", help="auto, repnet, supervised: a lifter model file (RepNet or supervised; default: the "
-                   "shipped one of the method)")
-    p.add_argument("--basis", help="pca, pca-periodic: pose basis (walk, run, jump or a file from `monocap basis fit`)")
-    p.add_argument("--focal", type=positive, help="focal length in px for the root depth (default: the larger image side)")
-    p.add_argument("--fps", type=positive, help="frame rate (default: the video's, else 30)")
-    p.add_argument("--render", choices=["auto", "mp4", "gif", "none"], default="auto",
-                   help="side-by-side render (needs OpenCV): mp4 for sequences, png for one image")
-    p.add_argument("--tracking", choices=["auto", "on", "off"], default="auto",
-                   help="detector tracking between frames (auto: on for sequences, off for photos)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
 
 def build_parser() -> argparse.ArgumentParser:

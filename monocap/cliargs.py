@@ -17,7 +17,8 @@ from typing import Callable, NoReturn
 
 from .errors import InputError
 
-__all__ = ["OneLineParser", "check_output", "output_problem", "number", "positive", "non_negative", "fraction", "count", "non_negative_count"]
+__all__ = ["OneLineParser", "add_lift_options", "check_lift_options", "check_output", "output_problem", "number",
+           "positive", "non_negative", "fraction", "count", "non_negative_count"]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -73,19 +74,20 @@ count = number(int, lo=1)
 non_negative_count = number(int, lo=0)
 
 
-def output_problem(out: str | os.PathLike, inp: str | os.PathLike | None = None, *,
-                   folder: bool = False) -> str | None:
+def output_problem(out: str | os.PathLike, inp=None, *, folder: bool = False) -> str | None:
     """Why ``out`` cannot be written, or None; for checking before any work is done.
 
     Refused: an empty name, the input itself (inputs are never overwritten), a folder where a file
     is asked for (or a file where a folder is), a missing parent folder, and a folder where no file
     can be created (read-only, no permission, ``/proc``): a probe file is created there and removed.
-    ``folder``: ``out`` is an output folder that may not exist yet (its parent must).
+    ``folder``: ``out`` is an output folder that may not exist yet (its parent must).  ``inp``: one
+    input path or several.
     """
     if not str(out).strip():
         return "the output name is empty; give a path with -o"
     out = Path(out)
-    if inp is not None and out.exists() and out.resolve() == Path(inp).resolve():
+    inputs = [] if inp is None else ([inp] if isinstance(inp, (str, os.PathLike)) else list(inp))
+    if out.exists() and any(out.resolve() == Path(i).resolve() for i in inputs):
         return f"output {str(out)!r} is the input; choose another name (inputs are never overwritten)"
     if folder:
         if out.exists() and not out.is_dir():
@@ -108,8 +110,46 @@ def output_problem(out: str | os.PathLike, inp: str | os.PathLike | None = None,
     return None
 
 
-def check_output(out: str | os.PathLike, inp: str | os.PathLike | None = None, *, folder: bool = False) -> None:
+def check_output(out: str | os.PathLike, inp=None, *, folder: bool = False) -> None:
     """:func:`output_problem` as an :class:`~monocap.errors.InputError`."""
     problem = output_problem(out, inp, folder=folder)
     if problem:
         raise InputError(problem)
+
+
+# --------------------------------------------------------------------------- monocap lift's options
+def add_lift_options(p: argparse.ArgumentParser) -> None:
+    """The options of ``monocap lift`` after INPUT and -o (shared with ``monocap batch``)."""
+    p.add_argument("--method", choices=["auto", "supervised", "repnet", "blazepose", "kcs", "pca", "pca-periodic",
+                                        "mean-pose"],
+                   default="auto", help="auto = the single-frame lifter the benchmarks show best (today the supervised "
+                   "baseline; README 'Which lifter'), refined over the sequence when there are >= 3 frames, fitted to "
+                   "its 2D for photos; supervised / repnet = that lifter; blazepose = BlazePose's own 3D (world "
+                   "landmarks) from the same detection, a baseline; kcs, pca, ... = a sequence method")
+    p.add_argument("--mode", choices=["auto", "sequence", "photos"], default="auto",
+                   help="sequence: frames of one video (tracked, refined over time); photos: unrelated images, each "
+                        "lifted alone; auto: a video, a keypoint file and a folder of numbered frames of one size "
+                        "are sequences, single or several image files and other folders photos")
+    p.add_argument("--fit-2d", choices=["auto", "on", "off"], default="auto",
+                   help="refine each RepNet pose towards its own 2D keeping symmetric bone lengths "
+                        "(monocap.repnet.fit2d); auto = on for photos")
+    p.add_argument("--refine", choices=["auto", "on", "off"], default="auto",
+                   help="temporal refinement of per-frame RepNet (monocap.refine); auto = on for sequences")
+    p.add_argument("--model", help="auto, repnet, supervised: a lifter model file (RepNet or supervised; default: the "
+                   "shipped one of the method)")
+    p.add_argument("--basis", help="pca, pca-periodic: pose basis (walk, run, jump or a file from `monocap basis fit`)")
+    p.add_argument("--focal", type=positive, help="focal length in px for the root depth (default: the larger image side)")
+    p.add_argument("--fps", type=positive, help="frame rate (default: the video's, else 30)")
+    p.add_argument("--render", choices=["auto", "mp4", "gif", "none"], default="auto",
+                   help="side-by-side render (needs OpenCV): mp4 for sequences, png for one image")
+    p.add_argument("--tracking", choices=["auto", "on", "off"], default="auto",
+                   help="detector tracking between frames (auto: on for sequences, off for photos)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+
+
+def check_lift_options(args) -> None:
+    """The option combinations ``monocap lift`` (and ``monocap batch``) refuse before any work."""
+    if args.basis and args.method not in ("pca", "pca-periodic"):
+        raise InputError(f"--basis applies to --method pca and pca-periodic, not {args.method}")
+    if args.model and args.method not in ("auto", "repnet", "supervised"):
+        raise InputError(f"--model applies to --method auto, repnet and supervised, not {args.method}")

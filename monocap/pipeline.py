@@ -235,7 +235,8 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
         diag["model"] = str(rec.diagnostics["model"])
     if fit_2d and method in LIFTERS:
         t0 = time.perf_counter()
-        rec = _fit_to_own_2d(rec, Wg, mg, sk, fit_2d_config)
+        from .repnet.fit2d import fit_reconstruction
+        rec = fit_reconstruction(rec, Wg, mg, fit_2d_config)
         timings["fit_2d_s"] = time.perf_counter() - t0
         diag["fit_2d"] = True
     Xc = rec.poses_camera
@@ -257,20 +258,6 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     S, Cc = np.full(T, np.nan), np.full((T, 2), np.nan)
     S[good], Cc[good] = s, c
     return LiftResult(sk, W, m, full, S, Cc, status, method, refined, timings, diag)
-
-
-def _fit_to_own_2d(rec: Reconstruction, W: np.ndarray, m: np.ndarray, sk, config=None) -> Reconstruction:
-    """:func:`monocap.repnet.fit2d.fit_to_2d` on a RepNet reconstruction, in its normalised 2D units
-    (root-centred, divided by the camera scale), returned in pixels again."""
-    from .camera import camera_scale
-    from .repnet.fit2d import fit_to_2d
-    s = np.maximum(camera_scale(rec.cameras), 1e-12)
-    K = rec.cameras / s[:, None, None]
-    Wn = (W - rec.translations[:, None]) / s[:, None, None]
-    X, K2 = fit_to_2d(rec.poses_3d, K, Wn, m, sk, config)
-    cams = K2 * s[:, None, None]
-    t = ((W - X @ np.swapaxes(cams, 1, 2)) * (m[..., None] > 0)).sum(1) / np.maximum((m > 0).sum(1), 1)[:, None]
-    return Reconstruction(X, cams, t, rec.skeleton, {**rec.diagnostics, "fit_2d": True})
 
 
 def _numbered(names) -> bool:

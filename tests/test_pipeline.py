@@ -172,11 +172,9 @@ def test_lift_short_clip_end_to_end(tmp_path):
     assert main(["lift", str(tmp_path / "bad.mp4"), "-o", str(tmp_path / "o2")]) == 2
 
 
-def test_interrupted_detection_keeps_the_frames_so_far(monkeypatch):
-    """Ctrl-C in a long detection: the frames detected so far come back (and are then lifted)."""
-    import monocap.detect as detect
-    from monocap.io.media import Frame
-    from monocap.pipeline import detect_frames
+def _fake_blazepose(has_person):
+    """A stand-in for :class:`monocap.detect.BlazePoseDetector`: a fixed person in every image for which
+    ``has_person(image)`` is true, nobody elsewhere."""
     P33 = np.random.default_rng(0).uniform(50, 200, (33, 2))
 
     class FakeDetector:
@@ -190,7 +188,17 @@ def test_interrupted_detection_keeps_the_frames_so_far(monkeypatch):
             pass
 
         def __call__(self, image):
-            return None if image.mean() < 10 else (P33, np.full(33, 0.9))
+            return (P33, np.full(33, 0.9)) if has_person(image) else None
+
+    return FakeDetector
+
+
+def test_interrupted_detection_keeps_the_frames_so_far(monkeypatch):
+    """Ctrl-C in a long detection: the frames detected so far come back (and are then lifted)."""
+    import monocap.detect as detect
+    from monocap.io.media import Frame
+    from monocap.pipeline import detect_frames
+    FakeDetector = _fake_blazepose(lambda image: image.mean() >= 10)
 
     class Source:
         kind, path = "video", Path("fake.mp4")
@@ -272,20 +280,7 @@ def _fake_video(monkeypatch, tmp_path, person_in):
     import monocap.detect as detect
     import monocap.io.media as media
     from monocap.io.media import Frame
-    P33 = np.random.default_rng(0).uniform(50, 200, (33, 2))
-
-    class FakeDetector:
-        def __init__(self, tracking=True):
-            pass
-
-        def __enter__(self):
-            return self
-
-        def __exit__(self, *exc):
-            pass
-
-        def __call__(self, image):
-            return (P33, np.full(33, 0.9)) if image[0, 0, 0] in person_in else None
+    FakeDetector = _fake_blazepose(lambda image: image[0, 0, 0] in person_in)
 
     class Source:
         kind, size, fps = "video", (8, 8), 10.0

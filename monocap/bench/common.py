@@ -13,6 +13,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from ..io.paths import shared_data_dir
+from ..methods.base import single_thread_environment
 from ..skeleton import convert
 
 __all__ = ["Sequence3D", "cmu_walk35", "cmu_jump_13_11", "h36m_test_sequences", "parallel_map", "print_table",
@@ -82,9 +83,6 @@ def _call(args):
     return fn(item)
 
 
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
 def parallel_map(fn: Callable, items: Sequence, workers: int | None = None, progress: str | None = None) -> list:
     """``[fn(x) for x in items]`` on a process pool (``workers`` defaults to the CPU count),
     printing progress to stderr."""
@@ -94,17 +92,9 @@ def parallel_map(fn: Callable, items: Sequence, workers: int | None = None, prog
         it: Iterable = map(fn, items)
     else:
         # spawned workers with one BLAS thread each: the pool already uses every core
-        saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-        os.environ.update({k: "1" for k in _THREAD_VARS})
-        try:
+        with single_thread_environment():
             ex = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
             ex.submit(int, 0).result()      # start the workers while the variables are set
-        finally:
-            for k, v in saved.items():
-                if v is None:
-                    os.environ.pop(k, None)
-                else:
-                    os.environ[k] = v
         it = ex.map(_call, [(fn, x) for x in items], chunksize=max(1, len(items) // (8 * workers)))
     for k, r in enumerate(it, 1):
         out.append(r)

@@ -161,7 +161,7 @@ def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
 
     from ..detect import blazepose_world_to_h36m17
     from ..metrics import symmetry_error
-    from ..pipeline import _fit_to_own_2d
+    from ..repnet.fit2d import fit_reconstruction
     from ..methods import reconstruct_repnet
     from ..repnet.lift import default_model_path
     from ..skeleton import convert, get_skeleton
@@ -178,7 +178,7 @@ def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
         timing[label] = (time.perf_counter() - t0) / len(W)
         poses[label] = rec.poses_camera
         t0 = time.perf_counter()
-        fit = _fit_to_own_2d(rec, W, m, sk)
+        fit = fit_reconstruction(rec, W, m)
         name = label.split(" ")[0] + " + fit to 2D"
         timing[name] = timing[label] + (time.perf_counter() - t0) / len(W)
         poses[name] = fit.poses_camera

@@ -6,7 +6,9 @@ input is validated, so that every method rejects bad input with the same clear m
 """
 from __future__ import annotations
 
+import contextlib
 import functools
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -14,7 +16,27 @@ import numpy as np
 from ..errors import InputError
 from ..skeleton import Skeleton
 
-__all__ = ["Reconstruction", "check_observations", "InputError", "single_blas_thread", "unobserved_joints"]
+__all__ = ["Reconstruction", "check_observations", "InputError", "single_blas_thread", "single_thread_environment",
+           "unobserved_joints", "THREAD_VARS"]
+
+#: the environment variables that fix BLAS / OpenMP thread pools when a process starts
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def single_thread_environment():
+    """Set :data:`THREAD_VARS` to 1 for processes started inside the block (a spawned worker reads
+    them before it imports numpy or torch), and restore them after."""
+    saved = {k: os.environ.get(k) for k in THREAD_VARS}
+    os.environ.update({k: "1" for k in THREAD_VARS})
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def single_blas_thread(fn):

@@ -29,10 +29,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..camera import camera_scale
 from ..errors import InputError
+from ..methods.base import Reconstruction
 from ..skeleton import Skeleton
 
-__all__ = ["Fit2DConfig", "fit_to_2d", "symmetric_lengths"]
+__all__ = ["Fit2DConfig", "fit_reconstruction", "fit_to_2d", "symmetric_lengths"]
 
 
 @dataclass(frozen=True)
@@ -121,3 +123,18 @@ def fit_to_2d(poses: np.ndarray, cameras: np.ndarray, keypoints_2d: np.ndarray, 
     if not (np.isfinite(Xr).all() and np.isfinite(Kr).all()):      # never worse than the lifter's output
         return X0 - X0[:, r:r + 1], np.asarray(cameras, dtype=np.float64)
     return Xr, Kr
+
+
+def fit_reconstruction(rec: Reconstruction, keypoints_2d: np.ndarray, visible: np.ndarray,
+                       config: Fit2DConfig | None = None) -> Reconstruction:
+    """:func:`fit_to_2d` on a lifter's :class:`Reconstruction` of ``keypoints_2d (T, J, 2)`` px with
+    ``visible (T, J)``: in its own units (root-centred, divided by each camera's scale), returned in
+    pixels again."""
+    W, m, sk = keypoints_2d, visible, rec.skeleton
+    s = np.maximum(camera_scale(rec.cameras), 1e-12)
+    K = rec.cameras / s[:, None, None]
+    Wn = (W - rec.translations[:, None]) / s[:, None, None]
+    X, K2 = fit_to_2d(rec.poses_3d, K, Wn, m, sk, config)
+    cams = K2 * s[:, None, None]
+    t = ((W - X @ np.swapaxes(cams, 1, 2)) * (m[..., None] > 0)).sum(1) / np.maximum((m > 0).sum(1), 1)[:, None]
+    return Reconstruction(X, cams, t, rec.skeleton, {**rec.diagnostics, "fit_2d": True})

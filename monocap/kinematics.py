@@ -18,6 +18,11 @@ The fit, per frame, parents before children:
 
 The fitted positions keep every bone length constant and every single-child bone direction
 exact; the girdles become rigid (their deviation is reported as ``fit_error_mm``).
+
+Rest pose (the zero-rotation pose of the fit, and so of the BVH): a **T-pose** by default
+(:func:`t_pose`), Y up, facing +Z, left at +X: legs straight down, spine, neck and head straight
+up, arms straight out sideways; the hip and shoulder girdles keep the shape of the skeleton's mean
+pose (the fit then re-estimates them from the sequence, step 2).
 """
 from __future__ import annotations
 
@@ -28,7 +33,8 @@ import numpy as np
 from .geometry import procrustes_align
 from .skeleton import Skeleton
 
-__all__ = ["KinematicFit", "fit_kinematics", "forward_kinematics", "rotation_between"]
+__all__ = ["KinematicFit", "fit_kinematics", "forward_kinematics", "rotation_between", "limb_roles", "t_pose",
+           "foot_joints", "floor_height"]
 
 
 @dataclass
@@ -80,11 +86,86 @@ def forward_kinematics(skeleton: Skeleton, offsets: np.ndarray, root: np.ndarray
     return P
 
 
+def limb_roles(skeleton: Skeleton, pose: np.ndarray | None = None) -> tuple[str, ...]:
+    """The role of each joint's bone (the bone from its parent): ``root``, ``central`` (neither end
+    is a left/right joint: spine, neck, head), ``girdle`` (a left/right joint on a central one: hip,
+    shoulder, clavicle), ``arm`` or ``leg`` (a left/right joint on a left/right joint; an arm when
+    the first joint of its chain is above the root in ``pose``, default the skeleton's rest pose,
+    Y up)."""
+    pose = skeleton.rest_pose if pose is None else np.asarray(pose, dtype=np.float64)
+    lateral = set(skeleton.left) | set(skeleton.right)
+    roles: list[str] = []
+    for j, p in enumerate(skeleton.parents):
+        if p < 0:
+            roles.append("root")
+        elif j not in lateral:
+            roles.append("central")
+        elif p not in lateral:
+            roles.append("girdle")
+        else:
+            base = p
+            while skeleton.parents[base] in lateral:
+                base = skeleton.parents[base]
+            above = pose is not None and pose[base, 1] > pose[skeleton.root, 1]
+            roles.append("arm" if above else "leg")
+    return tuple(roles)
+
+
+def t_pose(skeleton: Skeleton, pose: np.ndarray | None = None) -> np.ndarray:
+    """A standing T-pose ``(J, 3)`` (metres, Y up, facing +Z, left at +X, root at the origin) with
+    the bone lengths of ``pose`` (default the skeleton's rest pose, a mean standing pose).
+
+    Bone directions by :func:`limb_roles`: arm bones along ±X (the side of their chain), leg and
+    central bones straight down / up when they are mostly vertical in ``pose`` (a toe, mostly
+    horizontal, keeps its horizontal direction), girdle bones as in ``pose``.
+    """
+    pose = skeleton.rest_pose if pose is None else np.asarray(pose, dtype=np.float64)
+    if pose is None:
+        raise ValueError(f"t_pose: skeleton {skeleton.name!r} has no rest pose; pass one")
+    roles = limb_roles(skeleton, pose)
+    out = np.zeros_like(pose)
+    for j, p in enumerate(skeleton.parents):
+        if p < 0:
+            continue
+        d = pose[j] - pose[p]
+        n = float(np.linalg.norm(d))
+        if n < 1e-12:
+            out[j] = out[p]
+            continue
+        u = d / n
+        if roles[j] == "arm":
+            u = np.array([1.0 if pose[j, 0] > pose[skeleton.root, 0] else -1.0, 0.0, 0.0])
+        elif roles[j] in ("central", "leg"):
+            if abs(u[1]) >= np.hypot(u[0], u[2]):
+                u = np.array([0.0, np.sign(u[1]), 0.0])
+            elif roles[j] == "leg":
+                u = np.array([u[0], 0.0, u[2]]) / np.hypot(u[0], u[2])
+        out[j] = out[p] + u * n
+    return out
+
+
+def foot_joints(skeleton: Skeleton) -> list[int]:
+    """The last joint of each leg chain (:func:`limb_roles`; h36m17: ``RFoot``, ``LFoot``, the
+    ankles); all joints when the skeleton has no legs."""
+    roles = limb_roles(skeleton)
+    feet = [j for j in range(skeleton.num_joints) if roles[j] == "leg" and j not in skeleton.parents]
+    return feet or list(range(skeleton.num_joints))
+
+
+def floor_height(poses: np.ndarray, skeleton: Skeleton) -> float:
+    """The height (Y, the units of ``poses (T, J, 3)``) of the lowest foot joint over the whole
+    sequence (:func:`foot_joints`), ignoring non-finite frames: subtract it from Y to stand the
+    person on ``y = 0``.  0.0 when no frame is finite."""
+    y = np.asarray(poses, dtype=np.float64)[..., foot_joints(skeleton), 1]
+    y = y[np.isfinite(y)]
+    return float(y.min()) if y.size else 0.0
+
+
 def fit_kinematics(poses: np.ndarray, skeleton: Skeleton, rest_pose: np.ndarray | None = None) -> KinematicFit:
     """Fit a constant-length skeleton with joint rotations to ``poses (T, J, 3)`` (see module doc).
 
-    ``rest_pose`` ``(J, 3)`` (default the skeleton's, else the first frame) gives the bone
-    directions of the zero-rotation pose.
+    ``rest_pose`` ``(J, 3)`` gives the bone directions of the zero-rotation pose; default the
+    T-pose of the skeleton's rest pose (:func:`t_pose`), else (no rest pose) the first frame.
     """
     P = np.asarray(poses, dtype=np.float64)
     J = skeleton.num_joints
@@ -93,9 +174,10 @@ def fit_kinematics(poses: np.ndarray, skeleton: Skeleton, rest_pose: np.ndarray 
     parents = skeleton.parents
     if any(p >= j for j, p in enumerate(parents)):
         raise ValueError(f"fit_kinematics: skeleton {skeleton.name!r} must list parents before children")
-    rest = skeleton.rest_pose if rest_pose is None else np.asarray(rest_pose, dtype=np.float64)
-    if rest is None:
-        rest = P[0]
+    if rest_pose is not None:
+        rest = np.asarray(rest_pose, dtype=np.float64)
+    else:
+        rest = t_pose(skeleton) if skeleton.rest_pose is not None else P[0]
     T = len(P)
     lengths = np.zeros(J)
     offsets = np.zeros((J, 3))

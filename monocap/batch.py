@@ -278,9 +278,12 @@ def lift_options(args) -> dict:
         else:
             raise InputError(f"--basis {args.basis!r}: no such file, and not a shipped basis "
                              f"({', '.join(SHIPPED_BASES)})")
-    return {"method": args.method, "model": model, "basis": basis, "mode": args.mode, "refine": args.refine,
+    opts = {"method": args.method, "model": model, "basis": basis, "mode": args.mode, "refine": args.refine,
             "fit_2d": args.fit_2d, "focal": args.focal, "fps": args.fps, "render": args.render,
             "tracking": args.tracking}
+    if getattr(args, "formats", None):      # only when given: a ledger of the default outputs stays valid
+        opts["formats"] = list(args.formats)
+    return opts
 
 
 def _tri(v: str):
@@ -291,7 +294,8 @@ def _run_lift_kwargs(opts: dict) -> dict:
     return {"method": opts["method"], "model": opts["model"],
             "method_options": {"basis": opts["basis"]} if opts["basis"] else {},
             "refine": _tri(opts["refine"]), "fit_2d": _tri(opts["fit_2d"]), "mode": opts["mode"],
-            "focal": opts["focal"], "fps": opts["fps"], "render": opts["render"], "tracking": _tri(opts["tracking"])}
+            "focal": opts["focal"], "fps": opts["fps"], "render": opts["render"], "tracking": _tri(opts["tracking"]),
+            "formats": opts.get("formats")}
 
 
 def is_complete(record: dict | None, outdir: str | os.PathLike, options: dict) -> bool:

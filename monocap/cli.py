@@ -349,7 +349,7 @@ def cmd_lift(args) -> int:
     rep = run_lift(inputs, args.output, method=args.method, model=args.model, method_options=opts,
                    refine=refine, fit_2d=fit_2d, mode=args.mode, focal=args.focal,
                    fps=args.fps, render=args.render, tracking=None if args.tracking == "auto" else args.tracking == "on",
-                   progress=not args.quiet, log=(lambda m: None) if args.quiet else print)
+                   progress=not args.quiet, log=(lambda m: None) if args.quiet else print, formats=args.formats)
     ts = rep["timings_s"]
     parts = [f"{k[:-2]} {v:.2f} s" for k, v in ts.items() if k != "total_s"]
     extras = [x for x, on in ((" + temporal refinement", rep["refined"]), (" + fit to the 2D", rep.get("fit_2d")))
@@ -466,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ground-truth", help="errors: monocap .npz with the true poses_3d (same joints and frames)")
 
     p = sub.add_parser("lift", help="image / folder of images / video / keypoint file -> 3D (npz, JSON, CSV, BVH, "
-                                    "HTML viewer, rendered video)")
+                                    "HTML viewer, rendered video; TRC, C3D, joint angles with --formats)")
     p.add_argument("input", nargs="+", help="an image, several images (a photo set), a folder of images, a video, an "
                                             "OpenPose JSON file or folder, a COCO keypoint-results JSON, or a monocap "
                                             ".npz of 2D keypoints")

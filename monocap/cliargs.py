@@ -18,7 +18,7 @@ from typing import Callable, NoReturn
 from .errors import InputError
 
 __all__ = ["OneLineParser", "add_lift_options", "check_lift_options", "check_output", "output_problem", "number",
-           "positive", "non_negative", "fraction", "count", "non_negative_count"]
+           "positive", "non_negative", "fraction", "count", "non_negative_count", "formats"]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -117,6 +117,16 @@ def check_output(out: str | os.PathLike, inp=None, *, folder: bool = False) -> N
         raise InputError(problem)
 
 
+def formats(text: str) -> tuple[str, ...]:
+    """An argparse ``type``: ``--formats npz,json,trc`` -> the names (:func:`monocap.export.parse_formats`);
+    an unknown name is refused with the list of the valid ones."""
+    from .export import parse_formats
+    try:
+        return parse_formats(text)
+    except InputError as e:
+        raise argparse.ArgumentTypeError(str(e).removeprefix("--formats: ")) from None
+
+
 # --------------------------------------------------------------------------- monocap lift's options
 def add_lift_options(p: argparse.ArgumentParser) -> None:
     """The options of ``monocap lift`` after INPUT and -o (shared with ``monocap batch``)."""
@@ -142,6 +152,10 @@ def add_lift_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fps", type=positive, help="frame rate (default: the video's, else 30)")
     p.add_argument("--render", choices=["auto", "mp4", "gif", "none"], default="auto",
                    help="side-by-side render (needs OpenCV): mp4 for sequences, png for one image")
+    p.add_argument("--formats", type=formats, metavar="LIST",
+                   help="comma list of the outputs to write, from npz,json,csv,bvh,html,video,trc,c3d,angles (or all); "
+                        "default npz,json,csv,bvh,html,video (README 'What lift writes'); c3d needs "
+                        "pip install 'monocap[biomech]'")
     p.add_argument("--tracking", choices=["auto", "on", "off"], default="auto",
                    help="detector tracking between frames (auto: on for sequences, off for photos)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -153,3 +167,5 @@ def check_lift_options(args) -> None:
         raise InputError(f"--basis applies to --method pca and pca-periodic, not {args.method}")
     if args.model and args.method not in ("auto", "repnet", "supervised"):
         raise InputError(f"--model applies to --method auto, repnet and supervised, not {args.method}")
+    if getattr(args, "formats", None) and "video" in args.formats and args.render == "none":
+        raise InputError("--formats has video but --render is none; drop one of them")

@@ -1,9 +1,15 @@
-"""Writers of ``monocap lift``'s outputs: root motion, the JSON and CSV tables.
+"""Writers of ``monocap lift``'s outputs: root motion, the JSON and CSV tables, and the one table
+of ``--formats`` (:func:`write_lift_outputs`).
 
-The npz, BVH, viewer and render writers live with their formats (:mod:`monocap.io.npz`,
-:mod:`monocap.io.bvh`, :mod:`monocap.viewer`, :mod:`monocap.render`); these two tables are the
-pipeline's own.  Every string that comes from the input (frame names, statuses) is written so that
-no spreadsheet evaluates it (:func:`_csv_text`).
+The npz, BVH, TRC, C3D, angle, viewer and render writers live with their formats
+(:mod:`monocap.io.npz`, :mod:`monocap.io.bvh`, :mod:`monocap.io.trc`, :mod:`monocap.io.c3d`,
+:mod:`monocap.angles`, :mod:`monocap.viewer`, :mod:`monocap.render`); the JSON and CSV tables are
+the pipeline's own.  Every string that comes from the input (frame names, statuses) is written so
+that no spreadsheet evaluates it (:func:`csv_text`).
+
+Floor: the motion files for other tools (BVH, TRC, C3D) stand the person on ``y = 0``, the lowest
+foot joint over the sequence (:func:`monocap.kinematics.floor_height`); the npz, JSON and CSV keep
+the camera-centred positions (origin at the camera).
 """
 from __future__ import annotations
 
@@ -13,9 +19,18 @@ import json
 
 import numpy as np
 
+from .errors import InputError
 from .io.atomic import atomic_write
 
-__all__ = ["interpolate_frames", "root_trajectory", "write_json", "write_csv", "csv_text"]
+__all__ = ["interpolate_frames", "root_trajectory", "write_json", "write_csv", "csv_text", "LIFT_FORMATS",
+           "DEFAULT_FORMATS", "parse_formats", "write_lift_outputs"]
+
+#: the names ``monocap lift --formats`` takes, in the order the files are written
+LIFT_FORMATS = ("npz", "json", "csv", "bvh", "html", "video", "trc", "c3d", "angles")
+#: what ``monocap lift`` writes without ``--formats``
+DEFAULT_FORMATS = ("npz", "json", "csv", "bvh", "html", "video")
+#: the key of each format in ``report.json``'s ``outputs`` (where it is not the format's name)
+OUTPUT_KEYS = {"html": "viewer", "video": "render"}
 
 
 def interpolate_frames(X: np.ndarray) -> np.ndarray:
@@ -90,3 +105,89 @@ def write_csv(path, res, world, names):
         vals = [f"{v:.5f}" for v in world[t].reshape(-1)] if lifted else [""] * (3 * sk.num_joints)
         w.writerow([t, csv_text(names[t] if t < len(names) else t), csv_text(res.status[t])] + vals)
     atomic_write(path, lambda fh: fh.write(buf.getvalue()), text=True)
+
+
+def parse_formats(value) -> tuple[str, ...]:
+    """``"npz,json,trc"`` (or a list of names; ``all`` = every format) -> the names in
+    :data:`LIFT_FORMATS` order, without repeats.  Unknown or no names: :class:`InputError` listing
+    the valid ones.  C3D needs ezc3d: checked here, before any work."""
+    names = [n.strip().lower() for n in (value.split(",") if isinstance(value, str) else value)]
+    names = [n for n in names if n]
+    if "all" in names:
+        names = [n for n in names if n != "all"] + list(LIFT_FORMATS)
+    bad = [n for n in names if n not in LIFT_FORMATS]
+    if bad or not names:
+        what = f"unknown format{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}" if bad else "no format given"
+        raise InputError(f"--formats: {what}; choose from {','.join(LIFT_FORMATS)} (comma separated) or all")
+    if "c3d" in names:
+        from .io.c3d import require_ezc3d
+        require_ezc3d()
+    return tuple(n for n in LIFT_FORMATS if n in names)
+
+
+def _on_floor(world: np.ndarray, lifted: np.ndarray, skeleton) -> np.ndarray:
+    """``world (T, J, 3)`` with the frames not lifted NaN, shifted so the lowest foot is at y = 0."""
+    from .kinematics import floor_height
+    P = np.array(world, dtype=np.float64)
+    P[~lifted] = np.nan
+    P[..., 1] -= floor_height(P, skeleton)
+    return P
+
+
+def write_lift_outputs(out, stem: str, formats, *, res, world, poses_3d, npz_extra: dict, names, fps: float,
+                       source, status, status_out, photos: bool) -> tuple[dict, list, object]:
+    """Write ``formats`` (:data:`LIFT_FORMATS` but ``video``, which the pipeline renders) of one lifted
+    person into the folder ``out`` as ``<stem>.<ext>``.
+
+    ``res``: the :class:`monocap.pipeline.LiftResult`; ``world (T, J, 3)``: metres, Y up, root
+    motion included, frames not lifted interpolated (``res.poses_cam`` is NaN there);
+    ``poses_3d``: the npz's root-relative poses; ``npz_extra``: the npz's further arrays;
+    ``status``: why each frame was not lifted (``ok`` where it was); ``status_out``: the same, with
+    the interpolated frames marked, for the viewer.  Returns ``(files, notes, fit)``: output key ->
+    path, notes on what was not written and why, the BVH's :class:`~monocap.kinematics.KinematicFit`
+    (None without a BVH).
+    """
+    sk = res.skeleton
+    T = len(world)
+    lifted = np.isfinite(res.poses_cam).all((1, 2))
+    files, notes, fit = {}, [], None
+    if "npz" in formats:
+        from .io.npz import save_monocap_npz
+        # the npz validator wants finite poses: store the interpolated ones and the 'lifted' mask
+        files["npz"] = save_monocap_npz(out / f"{stem}.npz", keypoints_2d=res.keypoints_2d, confidence=res.confidence,
+                                        poses_3d=np.nan_to_num(poses_3d), skeleton=sk, fps=fps, **npz_extra)
+    if "json" in formats:
+        write_json(out / f"{stem}.json", res, world, names, fps, source)
+        files["json"] = out / f"{stem}.json"
+    if "csv" in formats:
+        write_csv(out / f"{stem}.csv", res, world, names)
+        files["csv"] = out / f"{stem}.csv"
+    motion = [f for f in ("bvh", "trc", "c3d") if f in formats]
+    if motion and photos and T > 1:
+        notes.append(f"{', '.join(motion)}: not written for photos (unrelated poses are not a motion; "
+                     f"--mode sequence for frames)")
+        motion = []
+    if "bvh" in motion:
+        from .io.bvh import write_bvh
+        from .kinematics import fit_kinematics
+        fit = fit_kinematics(world, sk)
+        files["bvh"] = write_bvh(out / f"{stem}.bvh", fit, fps, floor=True)
+    if "trc" in motion or "c3d" in motion:
+        floor = _on_floor(world, lifted, sk)
+        if "trc" in motion:
+            from .io.trc import write_trc
+            files["trc"] = write_trc(out / f"{stem}.trc", floor, sk.joints, fps)
+        if "c3d" in motion:
+            from .io.c3d import write_c3d
+            files["c3d"] = write_c3d(out / f"{stem}.c3d", floor, sk.joints, fps)
+    if "angles" in formats:
+        from .angles import joint_angles, write_angles_csv
+        P = np.array(world, dtype=np.float64)
+        P[~lifted] = np.nan
+        files["angles"] = write_angles_csv(out / f"{stem}_angles.csv", joint_angles(P, sk), fps, status)
+    if "html" in formats:
+        from .viewer import write_viewer
+        files["viewer"] = write_viewer(out / f"{stem}_viewer.html", world, sk, fps=fps, title=stem,
+                                       frame_names=[f"{n}: {s}" for n, s in zip(names, status_out)] if photos
+                                       else status_out)
+    return files, notes, fit

@@ -11,10 +11,14 @@ sequence by :mod:`monocap.refine`; or KCS / PCA NRSfM) -> outputs in OUTDIR:
   coco17 detections, cameras, per-frame status;
 * ``<stem>.json``  named joints per frame (3D with root motion, and the 2D), with each frame's status;
 * ``<stem>.csv``   one row per frame: ``frame, name, status, <joint>_x, <joint>_y, <joint>_z, ...``;
-* ``<stem>.bvh``   joint rotations of a constant-length skeleton, root motion kept (:mod:`monocap.kinematics`);
+* ``<stem>.bvh``   joint rotations of a constant-length skeleton (T-pose at zero rotations), root
+  motion kept, feet on the floor (:mod:`monocap.kinematics`, :func:`monocap.io.bvh.write_bvh`);
 * ``<stem>_viewer.html``  the interactive viewer (:mod:`monocap.viewer`);
 * ``<stem>_render.mp4`` (``.png`` for one image)  frame + 2D | 3D (:mod:`monocap.render`);
-* ``report.json``  timings, counts and every frame that failed, with the reason.
+* with ``formats`` (``--formats``) also ``<stem>.trc`` / ``<stem>.c3d`` (markers for OpenSim and
+  lab tools, on the floor) and ``<stem>_angles.csv`` (:mod:`monocap.angles`); the dispatch and
+  which formats are the default: :func:`monocap.export.write_lift_outputs`;
+* ``report.json``  timings, counts and every frame that failed, with the reason, every file written.
 
 A frame where nothing could be read or no person was found is reported and skipped; its 3D is
 interpolated from its neighbours for the BVH / viewer / render (status ``interpolated``) and left
@@ -347,16 +351,19 @@ def _output_stem(inputs: list[Path]) -> str:
 def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_options: dict | None = None,
              refine: bool | None = None, fit_2d: bool | None = None, mode: str = "auto",
              focal: float | None = None, fps: float | None = None, render: str = "auto", tracking=None,
-             progress: bool = True, log=print) -> dict:
+             progress: bool = True, log=print, formats=None) -> dict:
     """The whole ``monocap lift`` (see module doc).  Returns the report dict (also in report.json).
 
     ``input_path``: one path (image, folder, video, keypoint file) or a list of image files (a
     photo set).  ``mode``: ``auto`` | ``sequence`` | ``photos`` (:func:`choose_mode`); photos are
     lifted one by one: no tracking, no temporal refinement, no BVH (unrelated poses are no motion),
     one render PNG per photo.  ``fit_2d``: the per-image refinement towards the 2D
-    (:mod:`monocap.repnet.fit2d`); None = on for photos with RepNet.
+    (:mod:`monocap.repnet.fit2d`); None = on for photos with RepNet.  ``formats``: the outputs to
+    write (names or ``"npz,json,..."``, :data:`monocap.export.LIFT_FORMATS`; None = the default ones).
     """
+    from .export import DEFAULT_FORMATS, parse_formats
     from .io.atomic import atomic_write
+    formats = parse_formats(DEFAULT_FORMATS if formats is None else formats)
     inputs = [Path(p) for p in (input_path if isinstance(input_path, (list, tuple)) else [input_path])]
     if not inputs:
         raise InputError("no input given")
@@ -381,7 +388,7 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
             f"{'a sequence' if mode == 'sequence' else 'photos, one by one'} ({why})")
         report = _lift_and_write(kp, kind, src, inputs, out, mode=mode, why=why, method=method, model=model,
                                  method_options=method_options, refine=refine, fit_2d=fit_2d, focal=focal, fps=fps,
-                                 render=render, timings=timings, log=log)
+                                 render=render, timings=timings, log=log, formats=formats)
         timings["total_s"] = time.perf_counter() - t_start
         report["timings_s"] = {k: round(v, 4) for k, v in timings.items()}
         report["frames_per_s"] = {k[:-2]: round(report["frames"] / v, 2) for k, v in timings.items() if v > 0}
@@ -398,12 +405,9 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
 
 
 def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, model, method_options, refine, fit_2d,
-                    focal, fps, render, timings, log) -> dict:
-    from .export import root_trajectory, write_csv, write_json
-    from .io.bvh import write_bvh
+                    focal, fps, render, timings, log, formats) -> dict:
+    from .export import root_trajectory, write_lift_outputs
     from .io.npz import save_monocap_npz
-    from .kinematics import fit_kinematics
-    from .viewer import write_viewer
     stem = _output_stem(inputs)
     photos = mode == "photos"
     image_size = src.size if src is not None else None
@@ -411,11 +415,13 @@ def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, mode
     T = kp.num_frames
     if T == 0:
         raise InputError(f"{inputs[0]}: no frames")
+    files_2d = {}
     if kind != "keypoints" and len(kp.failed) < T:
         # the 2D first, so that it survives whatever happens later (and can be lifted again without
         # detecting: `monocap lift OUTDIR/<stem>_2d.npz`); not when no frame had a person, which
         # lift_keypoints rejects below, so such a run writes nothing
-        save_monocap_npz(out / f"{stem}_2d.npz", keypoints_2d=kp.keypoints_2d, confidence=kp.confidence,
+        files_2d["2d"] = out / f"{stem}_2d.npz"
+        save_monocap_npz(files_2d["2d"], keypoints_2d=kp.keypoints_2d, confidence=kp.confidence,
                          skeleton="coco17", fps=fps, frame_names=np.asarray([str(n) for n in kp.frame_names]),
                          detections_blazepose33=kp.raw)
     if kind != "keypoints" and kp.interrupted is not None:
@@ -439,24 +445,13 @@ def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, mode
              "frame_status": np.asarray(res.status), "lifted": lifted}
     if kp.raw is not None:
         extra["detections_blazepose33"] = kp.raw
-    # the npz validator wants finite poses: store the interpolated ones and the 'lifted' mask
-    files = {"npz": save_monocap_npz(out / f"{stem}.npz", keypoints_2d=res.keypoints_2d, confidence=res.confidence,
-                                     poses_3d=np.nan_to_num(cam * _Y_UP), skeleton=res.skeleton, fps=fps, **extra)}
-    write_json(out / f"{stem}.json", res, world, kp.frame_names, fps, inputs[0] if len(inputs) == 1 else inputs)
-    files["json"] = out / f"{stem}.json"
-    write_csv(out / f"{stem}.csv", res, world, kp.frame_names)
-    files["csv"] = out / f"{stem}.csv"
-    notes, fit = [], None
-    if photos and T > 1:
-        notes.append("bvh: not written for photos (unrelated poses are not a motion; --mode sequence for frames)")
-    else:
-        fit = fit_kinematics(world, res.skeleton)
-        files["bvh"] = write_bvh(out / f"{stem}.bvh", fit, fps)
-    files["viewer"] = write_viewer(out / f"{stem}_viewer.html", world, res.skeleton, fps=fps, title=stem,
-                                   frame_names=[f"{n}: {s}" for n, s in zip(kp.frame_names, status_out)] if photos
-                                   else status_out)
+    written, notes, fit = write_lift_outputs(out, stem, formats, res=res, world=world, poses_3d=cam * _Y_UP,
+                                             npz_extra=extra, names=kp.frame_names, fps=fps,
+                                             source=inputs[0] if len(inputs) == 1 else inputs, status=status,
+                                             status_out=status_out, photos=photos)
+    files = {**files_2d, **written}
     timings["export_s"] = time.perf_counter() - t0
-    if render != "none":
+    if render != "none" and "video" in formats:
         t0 = time.perf_counter()
         note = _render(out, stem, src, res, cam, status_out, fps, image_size, T, photos, render, kp.frame_names, files)
         if note:
@@ -465,7 +460,8 @@ def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, mode
         timings["render_s"] = time.perf_counter() - t0
     lifted_fit = fit.fit_error_mm[lifted] if fit is not None and lifted.any() else None
     report = {"input": str(inputs[0]) if len(inputs) == 1 else [str(p) for p in inputs], "kind": kind,
-              "mode": mode, "mode_reason": why, "frames": T, "interrupted_after": kp.interrupted,
+              "mode": mode, "mode_reason": why, "formats": list(formats), "frames": T,
+              "interrupted_after": kp.interrupted,
               "lifted": int(lifted.sum()), "failed": {int(t): s for t, s in enumerate(res.status) if s != "ok"},
               "method": res.method, "model": res.diagnostics.get("model"), "refined": res.refined,
               "fit_2d": bool(res.diagnostics.get("fit_2d")), "fps": fps, "image_size": image_size,

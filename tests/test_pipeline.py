@@ -84,16 +84,18 @@ def test_lift_openpose_folder_end_to_end(tmp_path, capsys):
     with open(out / "op.csv") as fh:
         rows = list(csv.reader(fh))
     assert rows[0][:4] == ["frame", "name", "status", "Hip_x"] and len(rows) == 31 and rows[8][3] == ""
-    # BVH: re-imports to the constant-length fit of the exported positions within 1 mm
+    # BVH: re-imports to the constant-length fit of the exported positions within 1 mm, on the floor
     world = np.array([[fr["joints_3d"][n] for n in doc["joints"]] if fr["joints_3d"] else [[np.nan] * 3] * 17
                       for fr in doc["frames"]])
     ok = np.isfinite(world).all((1, 2))
     m = read_bvh(out / "op.bvh", scale=0.01, include_end_sites=False)
     assert m.poses_3d.shape == (30, 17, 3)
-    from monocap.skeleton import get_skeleton
+    from monocap.kinematics import floor_height
     from monocap.pipeline import interpolate_frames as _interpolate
+    from monocap.skeleton import get_skeleton
     fit = fit_kinematics(_interpolate(world), get_skeleton("h36m17"))
-    err = np.linalg.norm(m.poses_3d - fit.positions, axis=-1)[ok] * 1000
+    on_floor = fit.positions - np.array([0.0, floor_height(fit.positions, fit.skeleton), 0.0])
+    err = np.linalg.norm(m.poses_3d - on_floor, axis=-1)[ok] * 1000
     assert err.max() < 1.0
     assert (out / "op_viewer.html").stat().st_size > 1000
 

@@ -9,7 +9,11 @@ confidence ``(T, 17)`` (0 = missing).
   "score"}, ...]``), the format MMPose, Detectron2 and AlphaPose write for COCO evaluation.  Frames
   are the distinct ``image_id`` values in ascending order (numbers) or name order (strings).
 
-Several people in a frame: the first frame takes the person with the largest confident bounding
+Several people in a frame: :func:`read_keypoint_people` (and ``read_openpose_people``,
+``read_coco_people``) return every person of every frame (:class:`People2D`), for
+:mod:`monocap.tracking`.  The single-person readers (:func:`read_openpose`,
+:func:`read_coco_results`, :func:`read_keypoint_file`) pick one person from those
+(:meth:`People2D.largest`): the first frame takes the person with the largest confident bounding
 box; later frames take the person whose keypoints are nearest to the previous pick (a single
 person is followed through a multi-person file; track ids, where present, are not needed).
 A frame with nobody in it has confidence 0 everywhere, and is listed in ``failed``.
@@ -30,7 +34,8 @@ from ..errors import InputError, describe_value
 from ..skeleton import COCO17_NAMES
 from .atomic import atomic_write
 
-__all__ = ["Keypoints2D", "read_openpose", "read_coco_results", "read_keypoint_file", "write_openpose",
+__all__ = ["Keypoints2D", "People2D", "read_openpose", "read_coco_results", "read_keypoint_file",
+           "read_openpose_people", "read_coco_people", "read_keypoint_people", "write_openpose",
            "write_coco_results", "to_coco17", "BODY25_NAMES", "COCO18_NAMES", "BLAZEPOSE33_NAMES"]
 
 BODY25_NAMES = ("nose", "neck", "right_shoulder", "right_elbow", "right_wrist", "left_shoulder", "left_elbow",
@@ -81,6 +86,7 @@ class Keypoints2D:
     world: np.ndarray | None = None     # the detector's own 3D (T, n, 3) metres, NaN where none (BlazePose)
     image_sizes: list | None = None     # the distinct (height, width) of the frames read (detection only)
     interrupted: int | None = None      # detection stopped (Ctrl-C) after this many frames
+    people: People2D | None = None      # every person of every frame as read (keypoint files; for tracking)
 
     @property
     def num_frames(self) -> int:
@@ -114,6 +120,66 @@ def _select_people(candidates: list[list[tuple[np.ndarray, np.ndarray]]]) -> tup
         P[t], C[t] = best
         prev = best
     return P, C, failed
+
+
+@dataclass
+class People2D:
+    """Every person of every frame of a keypoint file, as read (before one is picked or tracked).
+
+    Attributes:
+        people: per frame, a list of ``(points (17, 2) px, confidence (17,))``, coco17 order, in the
+            file's order (a person with fewer than 2 confident joints is kept here, and ignored by
+            the selection and the tracker).
+        frame_names: one name per frame (file name or image id).
+        failed: ``{frame index: reason}`` for frames that could not be read.
+        source, layout: as in :class:`Keypoints2D`.
+    """
+
+    people: list[list[tuple[np.ndarray, np.ndarray]]]
+    frame_names: list[str]
+    failed: dict[int, str] = field(default_factory=dict)
+    source: str = ""
+    layout: str = "coco17"
+
+    @property
+    def num_frames(self) -> int:
+        return len(self.people)
+
+    @property
+    def max_per_frame(self) -> int:
+        """The most people (with at least 2 confident joints) in one frame."""
+        return max((sum(int((c > 0).sum() >= 2) for _, c in ppl) for ppl in self.people), default=0)
+
+    def arrays(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Per frame ``(n_t, 17, 2)`` px and ``(n_t, 17)`` confidence (``n_t`` may be 0)."""
+        P = [np.array([p for p, _ in ppl]).reshape(-1, 17, 2) for ppl in self.people]
+        C = [np.array([c for _, c in ppl]).reshape(-1, 17) for ppl in self.people]
+        return P, C
+
+    def largest(self) -> Keypoints2D:
+        """One person per frame: the largest of the first frame, then the nearest (module doc)."""
+        P, C, failed = _select_people(self.people)
+        failed.update(self.failed)
+        return Keypoints2D(P, C, list(self.frame_names), dict(sorted(failed.items())), self.source, self.layout,
+                           people=self)
+
+    def person(self, frames, index, first: int, last: int, source: str | None = None) -> Keypoints2D:
+        """One person over frames ``first .. last``: in frame ``frames[i]`` detection ``index[i]``
+        (a :class:`monocap.tracking.Track`); the other frames are failed, with the reason (unreadable,
+        ``no person``, or ``person not detected`` where someone else is)."""
+        L = last - first + 1
+        P, C = np.zeros((L, 17, 2)), np.zeros((L, 17))
+        have = np.zeros(L, bool)
+        for f, d in zip(frames, index):
+            if first <= f <= last:
+                P[f - first], C[f - first] = self.people[f][d]
+                have[f - first] = True
+        failed = {}
+        for t in np.flatnonzero(~have):
+            f = first + int(t)
+            anyone = any((c > 0).sum() >= 2 for _, c in self.people[f])
+            failed[int(t)] = self.failed.get(f) or ("person not detected" if anyone else "no person")
+        return Keypoints2D(P, C, list(self.frame_names[first:last + 1]), failed, source or self.source, self.layout)
 
 
 def _is_number(v) -> bool:
@@ -187,7 +253,13 @@ def _openpose_people(d, where: str) -> list[tuple[np.ndarray, np.ndarray, int]]:
 
 
 def read_openpose(path: str | Path) -> Keypoints2D:
-    """Read OpenPose ``--write_json`` output: one ``*.json`` file or a folder of them (one per frame).
+    """Read OpenPose ``--write_json`` output: one ``*.json`` file or a folder of them (one per frame);
+    one person per frame (:meth:`People2D.largest`).  See :func:`read_openpose_people`."""
+    return read_openpose_people(path).largest()
+
+
+def read_openpose_people(path: str | Path) -> People2D:
+    """Every person of OpenPose ``--write_json`` output: one ``*.json`` file or a folder of them.
 
     In a folder, a file that cannot be read as an OpenPose frame (unreadable, not JSON, or with
     malformed content) is reported per frame in ``failed`` with the reason, as a frame without a
@@ -222,10 +294,8 @@ def read_openpose(path: str | Path) -> Keypoints2D:
     if len(failed_read) == len(files):
         raise InputError(f"{path}: none of the {len(files)} *.json files is readable OpenPose output; "
                          f"first: {failed_read[0]}")
-    P, C, failed = _select_people(cands)
-    failed.update(failed_read)
     layout = _LAYOUTS[layout_j][0] if layout_j else "openpose"
-    return Keypoints2D(P, C, [f.name for f in files], dict(sorted(failed.items())), str(path), layout)
+    return People2D(cands, [f.name for f in files], failed_read, str(path), layout)
 
 
 _COCO_ENTRY = '{"image_id", "category_id", "keypoints", "score"}'
@@ -252,7 +322,14 @@ def _coco_entries(d, where: str) -> list:
 
 
 def read_coco_results(path: str | Path, category_id: int = 1) -> Keypoints2D:
-    """Read a COCO keypoint-results JSON list (MMPose, Detectron2, AlphaPose), person category only.
+    """Read a COCO keypoint-results JSON list (MMPose, Detectron2, AlphaPose), person category only;
+    one person per frame (:meth:`People2D.largest`).  See :func:`read_coco_people`."""
+    return read_coco_people(path, category_id).largest()
+
+
+def read_coco_people(path: str | Path, category_id: int = 1) -> People2D:
+    """Every person of a COCO keypoint-results JSON list (MMPose, Detectron2, AlphaPose), person
+    category only; frames are the distinct ``image_id`` values (module doc).
 
     Raises:
         InputError: naming the file, the entry and the key, for content that is not COCO keypoint
@@ -292,19 +369,24 @@ def read_coco_results(path: str | Path, category_id: int = 1) -> Keypoints2D:
     cands: list[list] = [[] for _ in ids]
     for iid, xy, c in rows:
         cands[at[iid]].append((xy, c))
-    P, C, failed = _select_people(cands)
-    return Keypoints2D(P, C, [str(i) for i in ids], failed, str(path), "coco17")
+    return People2D(cands, [str(i) for i in ids], {}, str(path), "coco17")
 
 
 def read_keypoint_file(path: str | Path) -> Keypoints2D:
-    """OpenPose JSON (file or folder) or COCO results JSON, told apart by their content."""
+    """OpenPose JSON (file or folder) or COCO results JSON, told apart by their content; one person
+    per frame (:meth:`People2D.largest`; every person read is in its ``people``)."""
+    return read_keypoint_people(path).largest()
+
+
+def read_keypoint_people(path: str | Path) -> People2D:
+    """Every person of an OpenPose JSON (file or folder) or a COCO results JSON."""
     path = Path(path)
     if path.is_dir():
-        return read_openpose(path)
+        return read_openpose_people(path)
     d = _load_json(path)
     if isinstance(d, dict) and "people" in d:
-        return read_openpose(path)
-    return read_coco_results(path)
+        return read_openpose_people(path)
+    return read_coco_people(path)
 
 
 def _from_coco17(points: np.ndarray, conf: np.ndarray, names) -> tuple[np.ndarray, np.ndarray]:

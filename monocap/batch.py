@@ -13,7 +13,9 @@ The engine-independent part lives here:
   and fsynced as each item finishes (a crash loses nothing already done); the last line of an input
   is its state.  Fields: ``input`` (absolute path), ``stem``, ``status`` (``ok`` | ``failed`` |
   ``skipped``), ``error`` (the one-line message or null), ``outputs`` (kind -> path relative to
-  OUTDIR), ``frames``, ``lifted``, ``seconds`` (wall time in the worker), ``cpu_s`` (its CPU time),
+  OUTDIR; an input with several people has ``person<N>_<kind>`` for each), ``people`` (only then: per
+  tracked person its number, frames covered, frames detected and bridged, frames lifted), ``frames``,
+  ``lifted``, ``seconds`` (wall time in the worker), ``cpu_s`` (its CPU time),
   ``worker`` (``host:pid``), ``attempts`` (null on Ray, which retries on its own), ``rss_mb`` (the
   worker's resident memory after the item), ``options`` (the lift options), ``finished`` (UTC).
 * **skip / retry**: an item whose last line is ``ok``/``skipped`` with the same lift options and
@@ -280,7 +282,7 @@ def lift_options(args) -> dict:
                              f"({', '.join(SHIPPED_BASES)})")
     return {"method": args.method, "model": model, "basis": basis, "mode": args.mode, "refine": args.refine,
             "fit_2d": args.fit_2d, "focal": args.focal, "fps": args.fps, "render": args.render,
-            "tracking": args.tracking}
+            "tracking": args.tracking, "people": args.people, "track_gap": args.track_gap, "track_min": args.track_min}
 
 
 def _tri(v: str):
@@ -291,7 +293,8 @@ def _run_lift_kwargs(opts: dict) -> dict:
     return {"method": opts["method"], "model": opts["model"],
             "method_options": {"basis": opts["basis"]} if opts["basis"] else {},
             "refine": _tri(opts["refine"]), "fit_2d": _tri(opts["fit_2d"]), "mode": opts["mode"],
-            "focal": opts["focal"], "fps": opts["fps"], "render": opts["render"], "tracking": _tri(opts["tracking"])}
+            "focal": opts["focal"], "fps": opts["fps"], "render": opts["render"], "tracking": _tri(opts["tracking"]),
+            "people": opts.get("people", "auto"), "track_gap": opts.get("track_gap"), "track_min": opts.get("track_min")}
 
 
 def is_complete(record: dict | None, outdir: str | os.PathLike, options: dict) -> bool:
@@ -415,11 +418,17 @@ def process_item(item: dict, job: dict) -> dict:
         rep = run_lift(str(inp), tmp, **_run_lift_kwargs(job["lift"]), progress=False, log=lambda m: None)
         # the report names the files where they will be, not in the temporary folder
         rep["outputs"] = {k: str(final / Path(v).relative_to(tmp)) for k, v in rep["outputs"].items()}
+        tracks = (rep.get("people") or {}).get("tracks") or []
+        for tr in tracks:
+            tr["outputs"] = {k: str(final / Path(v).relative_to(tmp)) for k, v in tr.get("outputs", {}).items()}
         atomic_write(tmp / "report.json", lambda fh: json.dump(rep, fh, indent=1, default=float), text=True)
         _move_into_place(tmp, final)
         outs = {k: str(Path(v).relative_to(outdir)) for k, v in rep["outputs"].items()}
         outs["report"] = f"{stem}/report.json"
         rec.update(status="ok", outputs=outs, frames=rep["frames"], lifted=rep["lifted"])
+        if len(tracks) > 1:
+            rec["people"] = [{k: tr.get(k) for k in ("person", "first_frame", "last_frame", "frames_detected",
+                                                     "frames_bridged", "lifted", "error")} for tr in tracks]
     except Exception as e:          # a bad item fails alone (KeyboardInterrupt, Terminated still stop)
         rec["error"] = one_line_error(e)
     finally:
@@ -692,7 +701,8 @@ def run_batch(inputs: Sequence[str | os.PathLike], outdir: str | os.PathLike, op
 
         for r in skip:
             write({k: r.get(k) for k in ("input", "stem", "outputs", "frames", "lifted")}
-                  | {"status": "skipped", "error": None, "seconds": 0.0, "cpu_s": 0.0, "worker": None, "rss_mb": None}, 0)
+                  | {"status": "skipped", "error": None, "seconds": 0.0, "cpu_s": 0.0, "worker": None, "rss_mb": None}
+                  | ({"people": r["people"]} if r.get("people") else {}), 0)
         if todo:
             job = {"outdir": str(out), "lift": options,
                    "needs_detector": any(not _is_keypoint_input(Path(it.input)) for it in todo)}

@@ -349,6 +349,7 @@ def cmd_lift(args) -> int:
     rep = run_lift(inputs, args.output, method=args.method, model=args.model, method_options=opts,
                    refine=refine, fit_2d=fit_2d, mode=args.mode, focal=args.focal,
                    fps=args.fps, render=args.render, tracking=None if args.tracking == "auto" else args.tracking == "on",
+                   people=args.people, track_gap=args.track_gap, track_min=args.track_min,
                    progress=not args.quiet, log=(lambda m: None) if args.quiet else print)
     ts = rep["timings_s"]
     parts = [f"{k[:-2]} {v:.2f} s" for k, v in ts.items() if k != "total_s"]
@@ -357,6 +358,10 @@ def cmd_lift(args) -> int:
     print(f"{len(args.input)} input(s), {rep['frames']} frame(s) as {rep['mode']}, {rep['lifted']} lifted with "
           f"{rep['method']}{''.join(extras)}; {', '.join(parts)}; "
           f"{rep['frames'] / max(ts['total_s'], 1e-9):.1f} frames/s end to end")
+    for tr in (rep.get("people") or {}).get("tracks") or ():
+        print(f"person {tr['person']}: frames {tr['first_frame']}-{tr['last_frame']}, {tr['frames_detected']} "
+              f"detected, {tr['frames_bridged']} bridged, "
+              + (f"{tr['lifted']} lifted" if "lifted" in tr else f"not lifted: {tr.get('error')}"))
     if rep["failed"]:
         shown = list(rep["failed"].items())[:5]
         print(f"{len(rep['failed'])} frame(s) not lifted: " + "; ".join(f"{k}: {v}" for k, v in shown)

@@ -144,6 +144,14 @@ def add_lift_options(p: argparse.ArgumentParser) -> None:
                    help="side-by-side render (needs OpenCV): mp4 for sequences, png for one image")
     p.add_argument("--tracking", choices=["auto", "on", "off"], default="auto",
                    help="detector tracking between frames (auto: on for sequences, off for photos)")
+    p.add_argument("--people", choices=["auto", "all", "largest"], default="auto",
+                   help="several people in a keypoint file (OpenPose, COCO results): all = one result per tracked "
+                        "person, <name>_person<N>.* numbered in order of first appearance; largest = the largest "
+                        "person of the first frame, followed; auto = all (the detector finds one person anyway)")
+    p.add_argument("--track-gap", type=non_negative_count, metavar="FRAMES",
+                   help="--people all: frames a person may be unseen and keep their number (default: 1 s at the fps)")
+    p.add_argument("--track-min", type=count, metavar="FRAMES",
+                   help="--people all: frames a person must be seen in to count, shorter tracks are noise (default 5)")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
 
@@ -153,3 +161,5 @@ def check_lift_options(args) -> None:
         raise InputError(f"--basis applies to --method pca and pca-periodic, not {args.method}")
     if args.model and args.method not in ("auto", "repnet", "supervised"):
         raise InputError(f"--model applies to --method auto, repnet and supervised, not {args.method}")
+    if args.people == "largest" and (args.track_gap is not None or args.track_min is not None):
+        raise InputError("--track-gap and --track-min apply to --people all or auto, not largest")

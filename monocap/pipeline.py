@@ -16,6 +16,9 @@ sequence by :mod:`monocap.refine`; or KCS / PCA NRSfM) -> outputs in OUTDIR:
 * ``<stem>_render.mp4`` (``.png`` for one image)  frame + 2D | 3D (:mod:`monocap.render`);
 * ``report.json``  timings, counts and every frame that failed, with the reason.
 
+Several people in a keypoint file (:mod:`monocap.tracking`, ``--people``): every output above once
+per tracked person, ``<stem>_person<N>.*`` over that person's frames, and ``people`` in the report.
+
 A frame where nothing could be read or no person was found is reported and skipped; its 3D is
 interpolated from its neighbours for the BVH / viewer / render (status ``interpolated``) and left
 empty (NaN / null) in the JSON / CSV positions (``lifted`` marks them in the npz).  A long run
@@ -347,6 +350,7 @@ def _output_stem(inputs: list[Path]) -> str:
 def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_options: dict | None = None,
              refine: bool | None = None, fit_2d: bool | None = None, mode: str = "auto",
              focal: float | None = None, fps: float | None = None, render: str = "auto", tracking=None,
+             people: str = "auto", track_gap: int | None = None, track_min: int | None = None,
              progress: bool = True, log=print) -> dict:
     """The whole ``monocap lift`` (see module doc).  Returns the report dict (also in report.json).
 
@@ -354,7 +358,9 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
     photo set).  ``mode``: ``auto`` | ``sequence`` | ``photos`` (:func:`choose_mode`); photos are
     lifted one by one: no tracking, no temporal refinement, no BVH (unrelated poses are no motion),
     one render PNG per photo.  ``fit_2d``: the per-image refinement towards the 2D
-    (:mod:`monocap.repnet.fit2d`); None = on for photos with RepNet.
+    (:mod:`monocap.repnet.fit2d`); None = on for photos with RepNet.  ``people``, ``track_gap``,
+    ``track_min``: several people in a keypoint file (:func:`monocap.tracking.people_to_lift`): one
+    result per tracked person, ``<stem>_person<N>.*``, the tracks in the report's ``people``.
     """
     from .io.atomic import atomic_write
     inputs = [Path(p) for p in (input_path if isinstance(input_path, (list, tuple)) else [input_path])]
@@ -379,9 +385,23 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
             timings["detect_s"] = dt
         log(f"{', '.join(map(str, inputs[:3]))}{' ...' if len(inputs) > 3 else ''}: lifted as "
             f"{'a sequence' if mode == 'sequence' else 'photos, one by one'} ({why})")
-        report = _lift_and_write(kp, kind, src, inputs, out, mode=mode, why=why, method=method, model=model,
-                                 method_options=method_options, refine=refine, fit_2d=fit_2d, focal=focal, fps=fps,
-                                 render=render, timings=timings, log=log)
+        from .tracking import DEFAULT_MIN_LENGTH, people_to_lift
+        t0 = time.perf_counter()
+        persons, people_info = people_to_lift(kp, people, photos=mode == "photos",
+                                              fps=float(fps or (src.fps if src is not None else kp.fps) or 30.0),
+                                              max_gap=track_gap, min_length=track_min or DEFAULT_MIN_LENGTH)
+        if people_info is not None:
+            timings["tracking_s"] = time.perf_counter() - t0
+            if people_info.get("note"):
+                log(people_info["note"])
+        lift_args = dict(mode=mode, why=why, method=method, model=model, method_options=method_options, refine=refine,
+                         fit_2d=fit_2d, focal=focal, fps=fps, render=render, log=log)
+        if len(persons) == 1:
+            report = _lift_and_write(persons[0][1], kind, src, inputs, out, timings=timings, **lift_args)
+        else:
+            report = _lift_people(persons, people_info, kp, kind, src, inputs, out, timings, lift_args, log)
+        if people_info is not None:
+            report["people"] = people_info
         timings["total_s"] = time.perf_counter() - t_start
         report["timings_s"] = {k: round(v, 4) for k, v in timings.items()}
         report["frames_per_s"] = {k[:-2]: round(report["frames"] / v, 2) for k, v in timings.items() if v > 0}
@@ -397,14 +417,50 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
         raise
 
 
+def _lift_people(persons, info, whole, kind, src, inputs, out: Path, timings: dict, lift_args: dict, log) -> dict:
+    """:func:`_lift_and_write` for each tracked person (``persons``: ``[(suffix, Keypoints2D)]``,
+    ``info``: the tracks, ``whole``: the input's keypoints) into ``<stem><suffix>.*``; one report
+    for all, each person's part in ``info["tracks"]``.  A person that cannot be lifted is reported
+    and the others go on."""
+    stem = _output_stem(inputs)
+    reports, lifted, outputs, notes = [], set(), {}, []
+    for (suffix, kp), row in zip(persons, info["tracks"]):
+        own: dict = {}
+        try:
+            rep = _lift_and_write(kp, kind, src, inputs, out, timings=own, stem=stem + suffix, **lift_args)
+        except InputError as e:
+            row["error"] = str(e)
+            notes.append(f"person {row['person']}: not lifted: {e}")
+            log(notes[-1])
+            continue
+        for k, v in own.items():
+            timings[k] = timings.get(k, 0.0) + v
+        lifted.update(row["first_frame"] + t for t in range(rep["frames"]) if t not in rep["failed"])
+        outputs.update({f"{suffix[1:]}_{k}": v for k, v in rep["outputs"].items()})
+        row.update({k: rep[k] for k in ("lifted", "failed", "bvh_fit_error_mm", "diagnostics", "outputs")})
+        notes += [f"person {row['person']}: {n}" for n in rep.get("notes", ())]
+        reports.append(rep)
+    if not reports:
+        raise InputError(f"{inputs[0]}: none of the {len(persons)} people tracked could be lifted; first: "
+                         f"{info['tracks'][0]['error']}")
+    report = {k: reports[0][k] for k in ("input", "kind", "mode", "mode_reason", "interrupted_after", "method",
+                                         "model", "refined", "fit_2d", "fps", "image_size")}
+    T = whole.num_frames
+    report.update(frames=T, lifted=len(lifted), outputs=outputs,
+                  failed={t: whole.failed.get(t, "no person lifted") for t in range(T) if t not in lifted})
+    if notes:
+        report["notes"] = notes
+    return report
+
+
 def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, model, method_options, refine, fit_2d,
-                    focal, fps, render, timings, log) -> dict:
+                    focal, fps, render, timings, log, stem: str | None = None) -> dict:
     from .export import root_trajectory, write_csv, write_json
     from .io.bvh import write_bvh
     from .io.npz import save_monocap_npz
     from .kinematics import fit_kinematics
     from .viewer import write_viewer
-    stem = _output_stem(inputs)
+    stem = stem or _output_stem(inputs)
     photos = mode == "photos"
     image_size = src.size if src is not None else None
     fps = float(fps or (src.fps if src is not None else kp.fps) or 30.0)

@@ -398,6 +398,8 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
                          fit_2d=fit_2d, focal=focal, fps=fps, render=render, log=log)
         if len(persons) == 1:
             report = _lift_and_write(persons[0][1], kind, src, inputs, out, timings=timings, **lift_args)
+            for row in (people_info or {}).get("tracks", ()):        # one person tracked among noise
+                row.update(lifted=report["lifted"], outputs=report["outputs"])
         else:
             report = _lift_people(persons, people_info, kp, kind, src, inputs, out, timings, lift_args, log)
         if people_info is not None:

@@ -180,3 +180,15 @@ def test_batch_item_with_two_people(tmp_path):
     assert s.count("skipped") == 2
     last = [json.loads(x) for x in (out / LEDGER_NAME).read_text().splitlines()][-2:]
     assert any(r.get("people") for r in last)
+
+
+def test_one_person_among_noise_keeps_the_plain_names(tmp_path, capsys):
+    W = crossing(T=30)
+    (tmp_path / "ghost.json").write_text(json.dumps(coco_rows(W[:, :1], extra=[(5, W[5, 0] + [400.0, 0.0])])))
+    out = tmp_path / "out"
+    assert main(["lift", str(tmp_path / "ghost.json"), "-o", str(out), "--render", "none", "--method", "kcs"]) == 0
+    assert "person 1: frames 0-29, 30 detected, 0 bridged, 30 lifted" in capsys.readouterr().out
+    assert {p.name for p in out.iterdir()} == _names("ghost") | {"report.json"}
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["people"]["tracked"] == 1 and rep["people"]["detections_not_tracked"] == 1
+    assert rep["people"]["tracks"][0]["outputs"] == rep["outputs"]

@@ -100,9 +100,15 @@ def cmd_reconstruct(args) -> int:
             except KeyError as e:
                 return _fail(f"input skeleton {d['skeleton'].name!r} does not match --skeleton {skel.name!r} and "
                              f"{e.args[0]}")
+    if args.person_fit and args.method in ("repnet", "supervised"):
+        return _fail(f"--person-fit applies to the sequence methods, not {args.method} (single frames)")
     fn = METHODS[args.method]
     t0 = time.perf_counter()
     rec = fn(W, skel, conf, **_method_kwargs(args))
+    if args.person_fit:
+        from .refine import PERSON_FIT, refine_sequence
+        rec = refine_sequence(W, skel, rec, conf, PERSON_FIT)
+        rec.diagnostics.update(method=f"{args.method} + person fit", person_fit=True)
     dt = time.perf_counter() - t0
     if rec.skeleton.joints != skel.joints:      # the method lifted on its own joint set (repnet)
         W, conf = convert(W, skel.name, rec.skeleton.name, conf)
@@ -380,7 +386,7 @@ def _cmd_train(args) -> int:
     return cmd_train(args)
 
 
-BENCHMARKS = ("kcs", "pca", "repnet", "refine", "lsp", "video", "batch", "crossdataset", "scaling", "all")
+BENCHMARKS = ("kcs", "pca", "unseen", "repnet", "refine", "lsp", "video", "batch", "crossdataset", "scaling", "all")
 
 
 def cmd_bench(args, rest) -> int:
@@ -414,6 +420,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--relative-variance", action="store_true", help="pca: relative bone-length variance")
     p.add_argument("--basis-k", type=count, help="pca, pca-periodic: use only the first K base poses of the basis")
     p.add_argument("--offset", action="store_true", help="pca-periodic: also fit a constant per coefficient")
+    p.add_argument("--person-fit", action="store_true",
+                   help="refine the result for a person the basis never saw: their own constant bone lengths, a "
+                        "strong tie to the 2D, a weak pull to the method's poses (monocap.refine.PERSON_FIT; "
+                        "`monocap bench unseen`); not for repnet/supervised")
     p.add_argument("--model", help="repnet: model file from `monocap train repnet` (default: the shipped model, "
                    "trained on Human3.6M; see monocap/models/MODEL_CARD.md)")
 

@@ -144,7 +144,8 @@ def add_lift_options(p: argparse.ArgumentParser) -> None:
                    help="refine each RepNet pose towards its own 2D keeping symmetric bone lengths "
                         "(monocap.repnet.fit2d); auto = on for photos")
     p.add_argument("--refine", choices=["auto", "on", "off"], default="auto",
-                   help="temporal refinement of per-frame RepNet (monocap.refine); auto = on for sequences")
+                   help="temporal refinement (monocap.refine): of per-frame RepNet / supervised lifts, and for pca methods "
+                        "the person fit (own bone lengths, tie to the 2D); auto = on for sequences")
     p.add_argument("--model", help="auto, repnet, supervised: a lifter model file (RepNet or supervised; default: the "
                    "shipped one of the method)")
     p.add_argument("--basis", help="pca, pca-periodic: pose basis (walk, run, jump or a file from `monocap basis fit`)")

@@ -159,6 +159,10 @@ def read_input_keypoints(path: Path) -> Keypoints2D:
 PIPELINE_METHODS = ("auto", "blazepose")
 #: the single-frame learned lifters (refined over time for sequences, fitted to their 2D for photos)
 LIFTERS = ("repnet", "supervised")
+#: Sequence methods whose result ``refine`` (default on) fits to the person: their own bone lengths, a strong
+#: tie to the 2D (:data:`monocap.refine.PERSON_FIT`; `monocap bench unseen`: the shipped walk basis on subjects
+#: it never saw)
+PERSON_FIT_METHODS = ("pca", "pca-periodic", "pca-auto")
 #: what ``--method auto`` lifts with: the lifter the benchmarks show best (README, "Which lifter"):
 #: Human3.6M S9/S11 PA-MPJPE 60.0 (supervised) vs 79.8 mm (RepNet), CMU simulated cameras 90.6 vs
 #: 93.1 mm, LSP label reprojection 0.17 vs 0.16 torso lengths (docs/bench_lsp.md)
@@ -218,7 +222,7 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
         raise InputError(f"unknown method {method!r}; choose from {', '.join(PIPELINE_METHODS)}, "
                          f"{', '.join(sorted(METHODS))}")
     if refine is None:
-        refine = method in LIFTERS and good.sum() >= 3
+        refine = method in (*LIFTERS, *PERSON_FIT_METHODS) and good.sum() >= 3
     timings = {}
     t0 = time.perf_counter()
     Wg, mg = W[good], m[good]
@@ -255,6 +259,8 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
         from .refine import refine_sequence
         t0 = time.perf_counter()
         # the frames without a person are gaps: refine the lifted frames as one sequence
+        if refine_config is None and method in PERSON_FIT_METHODS:
+            from .refine import PERSON_FIT as refine_config
         ref = refine_sequence(Wg, sk, rec, mg, refine_config)
         timings["refine_s"] = time.perf_counter() - t0
         Xc, s, c = ref.poses_3d, camera_scale(ref.cameras), ref.translations

@@ -38,10 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import camera_rotation, camera_scale
-from .methods.base import InputError, Reconstruction, check_observations
+from .methods.base import InputError, Reconstruction, check_observations, single_blas_thread
 from .skeleton import Skeleton
 
-__all__ = ["RefineConfig", "refine_sequence", "mirror_viterbi"]
+__all__ = ["RefineConfig", "PERSON_FIT", "refine_sequence", "mirror_viterbi"]
 
 
 @dataclass
@@ -56,6 +56,17 @@ class RefineConfig:
     mirror: bool = True
     mirror_cost: float = 0.02      # m^2: price of flipping a frame the network did not flip
     iterations: int = 200
+
+
+#: Weights for fitting a sequence method's result (Sec. 4.1 pose-basis NRSfM) to a person it was not
+#: trained on: a strong tie to the 2D (``w_data`` 10, against 0.03 for the noisy per-frame RepNet
+#: lifts), a weak pull to the basis poses (``w_prior`` 0.1), the person's own bone lengths ``L``
+#: held constant over the sequence, no mirror pass (the basis poses are not mirrored frame by frame).
+#: A 6-component basis cannot represent a walker it never saw (projecting an unseen subject's true
+#: poses onto the leave-one-subject-out basis leaves 32.8 mm PA-MPJPE on the CMU walks); this fit
+#: keeps the basis where the 2D does not decide (depth) and the 2D where it does.  Chosen on CMU
+#: subjects 02, 07, 08, 133 (clean, camera path 0; `monocap bench unseen` reports every subject).
+PERSON_FIT = RefineConfig(w_data=10.0, w_prior=0.1, mirror=False)
 
 
 def mirror_viterbi(Xc: np.ndarray, flip_cost: float = 0.02) -> np.ndarray:
@@ -151,6 +162,7 @@ class _Energy:
         return e * self.norm, grad * self.norm
 
 
+@single_blas_thread                 # small matrices: BLAS threads only contend (9.3 s vs 1.9 s, 90 frames)
 def refine_sequence(keypoints_2d, skeleton: Skeleton, initial: Reconstruction, confidence=None,
                     config: RefineConfig | None = None) -> Reconstruction:
     """Refine per-frame poses and cameras ``initial`` of one sequence ``(T, J, 2)`` (see module doc).

@@ -84,6 +84,11 @@ def _task(item):
 
 
 def run(argv: list[str] | None = None) -> int:
+    if "--unseen" in (argv if argv is not None else sys.argv[3:]):
+        # leave-one-subject-out: monocap.bench.unseen, with this benchmark's rows
+        from .unseen import run as unseen
+        rest = [a for a in (argv if argv is not None else sys.argv[3:]) if a != "--unseen"]
+        return unseen(rest if "--rows" in rest else ["--rows", "KCS,baseline", *rest])
     ap = OneLineParser(prog="monocap bench kcs", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=count, default=20, help="simulated camera paths (seeds 0..N-1) per CMU sequence")
     ap.add_argument("--conditions", default=",".join(DEFAULT_CONDITIONS),
@@ -94,6 +99,7 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-h36m", action="store_true", help="skip the Human3.6M columns")
     ap.add_argument("--quick", action="store_true", help="3 walks, 2 paths, clean only, Human3.6M S9 walking only")
     ap.add_argument("--workers", type=count, default=None, help="processes (default: all cores)")
+    ap.add_argument("--unseen", action="store_true", help="leave-one-subject-out instead (`monocap bench unseen`, its options)")
     ap.add_argument("--scaling", action="store_true", help="also time 100 / 1000 / 10000 frames")
     args = ap.parse_args(argv)
     conds = [c.strip() for c in args.conditions.split(",") if c.strip()]

@@ -319,6 +319,11 @@ def table41(walks, paths: int, workers, test_walks=None) -> None:
 
 
 def run(argv: list[str] | None = None) -> int:
+    if "--unseen" in (argv if argv is not None else sys.argv[3:]):
+        # leave-one-subject-out: monocap.bench.unseen, with this benchmark's rows
+        from .unseen import run as unseen
+        rest = [a for a in (argv if argv is not None else sys.argv[3:]) if a != "--unseen"]
+        return unseen(rest if "--rows" in rest else ["--rows", "4.1,baseline", *rest])
     ap = OneLineParser(prog="monocap bench pca", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=count, default=20, help="simulated camera paths (seeds 0..N-1) per sequence")
     ap.add_argument("--conditions", default="clean", help=("comma list of: " + ", ".join(CONDITIONS)).replace("%", "%%"))
@@ -326,6 +331,7 @@ def run(argv: list[str] | None = None) -> int:
                     help="walk bases from the other subject-35 walks (default) or every other CMU walk")
     ap.add_argument("--quick", action="store_true", help="3 walks, 2 paths, clean only")
     ap.add_argument("--workers", type=count, default=None, help="processes (default: all cores)")
+    ap.add_argument("--unseen", action="store_true", help="leave-one-subject-out instead (`monocap bench unseen`, its options)")
     ap.add_argument("--sweep", action="store_true", help="also PA-MPJPE against k (Fig. 4.8) and beta (Fig. 4.10), "
                     "3 paths")
     ap.add_argument("--plot-dir", type=Path, default=None, help="also save the sweeps as PNG plots there "

@@ -1,0 +1,186 @@
+"""``monocap bench unseen``: the sequence methods on people they never saw (leave one subject out).
+
+Protocol (../shared/PROTOCOLS.md, "Unseen people"): every CMU subject of cmu/bvh with walks is a
+test subject in turn; its walks (120 -> 30 Hz, h36m17) are seen through the CMU camera protocol
+(``--paths`` weak-perspective camera paths, seeds 0..N-1) under each condition (clean, 10 %
+missing, 5 % noise).  The pose bases are fitted on the walks of every *other* subject except
+subject 35 -- the recipe of the shipped ``walk`` basis (``tools/make_bases.py``) minus the test
+subject, so for subject 35 the basis is the shipped one.  Nothing is tuned on the test subject.
+
+Rows:
+
+* Sec. 4.1 non-periodic (beta = 3) and periodic with k = 6 base poses: the thesis's form, as shipped;
+* the same with k = 10 (the first 6 components are the k = 6 basis: PCA components are nested);
+* ``+ person fit``: the Sec. 4.1 result refined with :data:`monocap.refine.PERSON_FIT` (the
+  person's own constant bone lengths, a strong tie to the 2D, a weak pull to the basis poses);
+* KCS (Sec. 4.2, learning-free, so the same on every subject), and KCS + person fit;
+* the constant-pose and mean-pose-depth baselines (:mod:`monocap.methods.baselines`).
+
+Reported: per condition the mean over subjects (each subject = mean over its walks and paths) and
+the worst subject, beside the thesis's in-subject walk35 number (Table 4.2, bases from subject 35's
+other walks); and a per-subject table for the first condition.  ``PERSON_FIT``'s weights were
+chosen on subjects 02, 07, 08 and 133 (clean, path 0), so the table also gives the mean over the
+other subjects.  Metric: PA-MPJPE (mm, proper rotations), mean over frames.
+"""
+from __future__ import annotations
+
+import shlex
+import sys
+import time
+from collections import defaultdict
+
+import numpy as np
+
+from ..basis import fit_basis
+from ..cliargs import OneLineParser, count
+from ..metrics import pa_mpjpe
+from ..methods import (reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose, reconstruct_pca,
+                       reconstruct_pca_periodic)
+from ..refine import PERSON_FIT, refine_sequence
+from ..simulate import simulate_observations
+from ..skeleton import get_skeleton
+from .common import machine_line, parallel_map, print_table, require_data
+
+#: Thesis Table 4.2, walk35 (in-subject: bases from subject 35's other walks).
+THESIS_WALK35 = {"4.1": 11.22, "KCS": 18.94}
+#: The subjects PERSON_FIT's weights were chosen on.
+TUNING_SUBJECTS = ("02", "07", "08", "133")
+CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(noise_pct=0.0, occlusion=0.1),
+              "noise 5%": dict(noise_pct=5.0, occlusion=0.0)}
+ROWS = ("4.1 non-periodic k=6 (thesis, shipped)", "4.1 periodic k=6 (thesis, shipped)",
+        "4.1 non-periodic k=10", "4.1 non-periodic k=6 + person fit", "4.1 non-periodic k=10 + person fit",
+        "KCS", "KCS + person fit", "baseline: mean pose aligned", "baseline: mean-pose depth, fitted x/y")
+
+
+def subject_walks() -> dict[str, dict[str, np.ndarray]]:
+    """``{subject: {trial: (T, 17, 3)}}`` of every walk in cmu/bvh, 30 Hz, h36m17, metres, Y up."""
+    from ..io.bvh import read_bvh
+    d = require_data("cmu/bvh")
+    out: dict[str, dict[str, np.ndarray]] = defaultdict(dict)
+    for f in sorted(d.glob("*_*.bvh")):
+        out[f.stem.split("_")[0]][f.stem] = read_bvh(f).resample(30.0).convert("h36m17").poses_3d
+    return dict(out)
+
+
+def _task(item):
+    subject, trial, P, basis, view, cond, rows = item
+    sk = get_skeleton("h36m17")
+    obs = simulate_observations(P, sk, seed=view, **CONDITIONS[cond])
+    W, m = obs.keypoints_2d, obs.confidence
+    out = {"subject": subject, "trial": trial, "view": view, "cond": cond, "frames": len(P)}
+    done = {}
+
+    def run(label, fn):
+        if label not in rows:
+            return None
+        t0 = time.perf_counter()
+        r = fn()
+        out[label] = (float(pa_mpjpe(r.poses_3d, P).mean()), time.perf_counter() - t0)
+        done[label] = r
+        return r
+
+    def fit(base):
+        return lambda: refine_sequence(W, sk, done[base] if base in done else base_fn[base](), m, PERSON_FIT)
+
+    b6 = basis.truncated(6)
+    base_fn = {"4.1 non-periodic k=6 (thesis, shipped)": lambda: reconstruct_pca(W, sk, m, basis=b6),
+               "4.1 non-periodic k=10": lambda: reconstruct_pca(W, sk, m, basis=basis.truncated(10)),
+               "KCS": lambda: reconstruct_kcs(W, sk, m)}
+    for label, fn in base_fn.items():
+        run(label, fn)
+    run("4.1 periodic k=6 (thesis, shipped)", lambda: reconstruct_pca_periodic(W, sk, m, basis=b6))
+    run("4.1 non-periodic k=6 + person fit", fit("4.1 non-periodic k=6 (thesis, shipped)"))
+    run("4.1 non-periodic k=10 + person fit", fit("4.1 non-periodic k=10"))
+    run("KCS + person fit", fit("KCS"))
+    run("baseline: mean pose aligned", lambda: reconstruct_mean_pose(W, sk, m))
+    run("baseline: mean-pose depth, fitted x/y", lambda: reconstruct_mean_depth(W, sk, m))
+    return out
+
+
+def subject_means(results: list[dict], label: str, cond: str) -> dict[str, float]:
+    """``{subject: mean error of method label over its walks and paths}`` for one condition."""
+    acc: dict[str, list[float]] = defaultdict(list)
+    for r in results:
+        if r["cond"] == cond and label in r:
+            acc[r["subject"]].append(r[label][0])
+    return {s: float(np.mean(v)) for s, v in acc.items()}
+
+
+def run(argv: list[str] | None = None) -> int:
+    ap = OneLineParser(prog="monocap bench unseen", description=__doc__.splitlines()[0])
+    ap.add_argument("--paths", type=count, default=2, help="simulated camera paths (seeds 0..N-1) per walk")
+    ap.add_argument("--conditions", default=",".join(CONDITIONS),
+                    help=("comma list of: " + ", ".join(CONDITIONS)).replace("%", "%%"))
+    ap.add_argument("--rows", default=None, help="comma list of substrings; only rows whose label contains one")
+    ap.add_argument("--subjects", default=None, help="comma list of CMU subjects to test (default: all)")
+    ap.add_argument("--walks", type=count, default=None, help="at most this many walks per subject")
+    ap.add_argument("--quick", action="store_true", help="1 path, clean only, at most 2 walks per subject")
+    ap.add_argument("--workers", type=count, default=None, help="processes (default: all cores)")
+    args = ap.parse_args(argv)
+    conds = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    for c in conds:
+        if c not in CONDITIONS:
+            ap.error(f"unknown condition {c!r}; choose from {', '.join(CONDITIONS)}")
+    rows = list(ROWS)
+    if args.rows:
+        keys = [k.strip() for k in args.rows.split(",") if k.strip()]
+        rows = [r for r in ROWS if any(k in r for k in keys)]
+        if not rows:
+            ap.error(f"--rows {args.rows!r} matches no row; rows: {'; '.join(ROWS)}")
+    paths, nwalk = args.paths, args.walks
+    if args.quick:
+        paths, conds, nwalk = 1, ["clean"], min(nwalk or 2, 2)
+    walks = subject_walks()
+    subjects = sorted(walks, key=lambda s: int(s))
+    if args.subjects:
+        want = [s.strip() for s in args.subjects.split(",") if s.strip()]
+        bad = [s for s in want if s not in walks]
+        if bad:
+            ap.error(f"--subjects: no walks of {', '.join(bad)} in cmu/bvh; subjects: {', '.join(subjects)}")
+        subjects = [s for s in subjects if s in want]
+    cmd = "monocap bench unseen " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
+    print(f"# monocap bench unseen\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths 0..{paths - 1} per walk  \n"
+          f"{machine_line()}\n")
+    sk = get_skeleton("h36m17")
+    items = []
+    for s in subjects:
+        train = [P for t, d in walks.items() if t not in (s, "35") for P in d.values()]
+        basis = fit_basis(train, sk, 10, sources=[n for t, d in walks.items() if t not in (s, "35") for n in d])
+        for trial, P in list(walks[s].items())[:nwalk]:
+            items += [(s, trial, P, basis, v, c, rows) for c in conds for v in range(paths)]
+    print(f"{len(subjects)} test subjects, {len({(i[0], i[1]) for i in items})} walks, {paths} path(s), "
+          f"conditions: {', '.join(conds)}; bases: every other subject's walks except subject 35's\n")
+    t0 = time.perf_counter()
+    results = parallel_map(_task, items, args.workers, progress="unseen bench")
+    wall = time.perf_counter() - t0
+
+    others = [s for s in subjects if s not in TUNING_SUBJECTS]
+    summary = []
+    for cond in conds:
+        for label in rows:
+            per = subject_means(results, label, cond)
+            worst = max(per, key=per.get)
+            rest = [per[s] for s in others if s in per]
+            summary.append([label, cond, float(np.mean(list(per.values()))), f"{per[worst]:.2f} ({worst})",
+                            float(np.mean(rest)) if rest else float("nan"), per.get("35", float("nan"))])
+    summary.append(["thesis 4.1, in-subject walk35 (Table 4.2)", "clean", "-", "-", "-", THESIS_WALK35["4.1"]])
+    summary.append(["thesis KCS, walk35 (Table 4.2)", "clean", "-", "-", "-", THESIS_WALK35["KCS"]])
+    print_table("PA-MPJPE (mm) on unseen subjects: mean over subjects, worst subject",
+                ["method", "condition", "mean", "worst (subject)",
+                 f"mean without {','.join(TUNING_SUBJECTS)}", "subject 35"], summary)
+
+    cond = conds[0]
+    per = {label: subject_means(results, label, cond) for label in rows}
+    table = [[s, sum(1 for r in results if r["subject"] == s and r["cond"] == cond and r["view"] == 0)]
+             + [per[label].get(s, float("nan")) for label in rows] for s in subjects]
+    print_table(f"PA-MPJPE (mm) per unseen subject, {cond}", ["subject", "walks"] + list(rows), table)
+
+    tab = []
+    for label in rows:
+        sel = [r for r in results if label in r]
+        dt = np.array([r[label][1] for r in sel])
+        tab.append([label, float(dt.mean()), float(sum(r["frames"] for r in sel) / dt.sum())])
+    print_table("runtime (a `+ person fit` row: the fit alone)", ["method", "s per walk", "frames per s"], tab)
+    print(f"mean frames per walk: {np.mean([r['frames'] for r in results]):.0f}; {len(results)} runs in "
+          f"{wall:.0f} s wall\n")
+    return 0

@@ -1,0 +1,49 @@
+"""The person fit (monocap.refine.PERSON_FIT) after a sequence method, on a walker the basis never saw.
+
+The shipped ``walk`` basis holds no subject-35 trial; the demo walk is subject 35's 35_01, so this
+is the unseen-subject case of ``monocap bench unseen`` on one walk.
+"""
+import numpy as np
+import pytest
+
+from monocap.cli import main
+from monocap.data import demo_walk
+from monocap.io.npz import load_monocap_npz, save_monocap_npz
+from monocap.methods import reconstruct_pca, reconstruct_pca_periodic
+from monocap.metrics import bone_length_std, pa_mpjpe
+from monocap.refine import PERSON_FIT, refine_sequence
+from monocap.simulate import simulate_observations
+
+
+@pytest.mark.parametrize("fn", [reconstruct_pca, reconstruct_pca_periodic])
+def test_person_fit_lowers_the_error_of_the_basis_on_an_unseen_walker(fn):
+    P, sk = demo_walk()
+    gains = []
+    for seed in (0, 1):
+        obs = simulate_observations(P, sk, seed=seed)
+        rec = fn(obs.keypoints_2d, sk, obs.confidence, basis="walk")
+        fit = refine_sequence(obs.keypoints_2d, sk, rec, obs.confidence, PERSON_FIT)
+        before, after = pa_mpjpe(rec.poses_3d, P).mean(), pa_mpjpe(fit.poses_3d, P).mean()
+        gains.append(before - after)
+        # one set of bone lengths for the whole sequence (the person's own)
+        assert bone_length_std(fit.poses_3d, sk).mean() < 2.0        # mm
+        # and the 2D explained (clean input): well under a pixel
+        assert fit.diagnostics["reprojection_px"][0] < 1.0
+    # measured: pca 27.5 -> 19.6 and 21.7 -> 12.8 mm; periodic 32.2 -> 20.4 and 29.8 -> 16.6 mm
+    assert min(gains) > 4.0, gains
+
+
+def test_reconstruct_person_fit_on_the_command_line(tmp_path):
+    P, sk = demo_walk()
+    obs = simulate_observations(P, sk, seed=0)
+    inp = tmp_path / "in.npz"
+    save_monocap_npz(inp, keypoints_2d=obs.keypoints_2d, confidence=obs.confidence, skeleton=sk, fps=30.0)
+    errs = {}
+    for flag in ([], ["--person-fit"]):
+        out = tmp_path / f"out{len(flag)}.npz"
+        assert main(["reconstruct", str(inp), "--method", "pca", "--basis", "walk", *flag, "-o", str(out)]) == 0
+        errs[len(flag)] = float(pa_mpjpe(load_monocap_npz(out)["poses_3d"], P).mean())
+    assert errs[1] < errs[0] - 4.0, errs
+    # single-frame lifters are refused before any work
+    assert main(["reconstruct", str(inp), "--method", "repnet", "--person-fit", "-o", str(tmp_path / "r.npz")]) == 2
+    assert not (tmp_path / "r.npz").exists()

@@ -130,3 +130,44 @@ def test_viewer_with_hostile_names_runs_only_its_own_script(tmp_path):
     r = _chrome("--virtual-time-budget=2000", "--dump-dom", f.as_uri())
     body = _body_tag(r.stdout)
     assert 'data-status="ok"' in body and "pwned" not in body, body
+
+
+VIDEO_PAGE = """<!doctype html><html><body data-status="loading">
+<video id="v" preload="auto" muted src="{src}"></video>
+<script>
+const v = document.getElementById("v");
+v.addEventListener("loadeddata", () => Object.assign(document.body.dataset, {{status: "loaded",
+  ready: v.readyState, duration: v.duration, width: v.videoWidth, height: v.videoHeight}}));
+v.addEventListener("error", () => {{ document.body.dataset.status = "error " + (v.error ? v.error.code : "?"); }});
+</script></body></html>"""
+
+
+def _video_state(tmp_path, video):
+    page = tmp_path / "video.html"
+    page.write_text(VIDEO_PAGE.format(src=video.name))
+    r = _chrome("--virtual-time-budget=5000", "--dump-dom", page.as_uri())
+    body = _body_tag(r.stdout)
+    return dict(re.findall(r'data-(\w+)="([^"]*)"', body))
+
+
+@pytest.mark.skipif(CHROME is None, reason="no chromium (apt install chromium)")
+def test_rendered_video_plays_in_chromium(tmp_path, monkeypatch):
+    pytest.importorskip("cv2", reason="rendering needs OpenCV (the detect extra)")
+    pytest.importorskip("imageio_ffmpeg", reason="the H.264 video needs imageio-ffmpeg")
+    import monocap.render as render
+    from monocap.skeleton import get_skeleton
+    if render.video_encoder() != "libx264":
+        pytest.skip("this imageio-ffmpeg's ffmpeg has no libx264")
+    rng = np.random.default_rng(0)
+    T, fps = 15, 10.0
+    args = (rng.uniform(20, 200, (T, 17, 2)), np.ones((T, 17)), get_skeleton("coco17"),
+            rng.normal(scale=0.3, size=(T, 17, 3)), get_skeleton("h36m17"))
+    f = render.render_sequence(tmp_path / "walk_render.mp4", [None] * T, *args, fps=fps, image_size=(301, 255))
+    state = _video_state(tmp_path, f)
+    assert state["status"] == "loaded", state
+    assert int(state["ready"]) >= 2 and abs(float(state["duration"]) - T / fps) < 0.1
+    assert (int(state["width"]), int(state["height"])) == (568 + 480, 480)
+    # the check can fail: OpenCV's mp4v (the old writer, now the last fallback) does not load
+    monkeypatch.setattr(render, "video_encoder", lambda: None)
+    old = render.render_sequence(tmp_path / "old_render.mp4", [None] * T, *args, fps=fps, image_size=(301, 255))
+    assert _video_state(tmp_path, old)["status"].startswith("error"), "Chromium played mp4v: the test proves nothing"

@@ -31,6 +31,7 @@ Engines have ``start(job, fn)`` (workers up and warm), ``run(items, on_record)``
 from __future__ import annotations
 
 import json
+import logging
 import os
 import re
 import shutil
@@ -43,7 +44,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
-from .cliargs import add_lift_options, check_lift_options, check_output, count, non_negative_count
+from .cliargs import add_lift_options, check_lift_options, check_output, count, filter_spec, non_negative_count
 from .errors import InputError, Terminated
 from .methods.base import THREAD_VARS as _THREAD_VARS
 from .methods.base import single_thread_environment
@@ -52,6 +53,7 @@ __all__ = ["Item", "Ledger", "LocalEngine", "BatchSummary", "discover_items", "a
            "is_complete", "init_worker", "process_item", "run_batch", "make_engine", "add_batch_parser",
            "cmd_batch", "LEDGER_NAME"]
 
+log = logging.getLogger(__name__)
 LEDGER_NAME = "batch.jsonl"
 _KEYPOINT_SUFFIXES = {".json", ".npz"}
 _TMP_TAG, _OLD_TAG = ".batch-tmp-", ".batch-old-"
@@ -278,9 +280,13 @@ def lift_options(args) -> dict:
         else:
             raise InputError(f"--basis {args.basis!r}: no such file, and not a shipped basis "
                              f"({', '.join(SHIPPED_BASES)})")
-    return {"method": args.method, "model": model, "basis": basis, "mode": args.mode, "refine": args.refine,
+    opts = {"method": args.method, "model": model, "basis": basis, "mode": args.mode, "refine": args.refine,
             "fit_2d": args.fit_2d, "focal": args.focal, "fps": args.fps, "render": args.render,
             "tracking": args.tracking}
+    spec = filter_spec(args)
+    if spec is not None:        # only when set: the ledgers of runs without a filter stay valid
+        opts["filter"] = {"name": spec.name, "on": spec.on, "params": dict(spec.params)}
+    return opts
 
 
 def _tri(v: str):
@@ -291,7 +297,15 @@ def _run_lift_kwargs(opts: dict) -> dict:
     return {"method": opts["method"], "model": opts["model"],
             "method_options": {"basis": opts["basis"]} if opts["basis"] else {},
             "refine": _tri(opts["refine"]), "fit_2d": _tri(opts["fit_2d"]), "mode": opts["mode"],
-            "focal": opts["focal"], "fps": opts["fps"], "render": opts["render"], "tracking": _tri(opts["tracking"])}
+            "focal": opts["focal"], "fps": opts["fps"], "render": opts["render"], "tracking": _tri(opts["tracking"]),
+            "filter_spec": _filter_spec(opts.get("filter"))}
+
+
+def _filter_spec(d: dict | None):
+    if not d:
+        return None
+    from .filters import FilterSpec
+    return FilterSpec(d["name"], d["on"], dict(d["params"]))
 
 
 def is_complete(record: dict | None, outdir: str | os.PathLike, options: dict) -> bool:
@@ -352,6 +366,9 @@ def init_worker(job: dict) -> None:
     from threadpoolctl import threadpool_limits
     os.environ.update({k: "1" for k in _THREAD_VARS})       # read by torch when it is imported
     _WORKER_STATE["limits"] = threadpool_limits(limits=1)      # kept for the process's life
+    # an item's notes (render skipped, ...) are in its report.json and its failure in the ledger: the
+    # console is the parent's, with its progress bar and summary
+    logging.getLogger("monocap").setLevel(logging.ERROR)
     _set_torch_threads()
     try:
         _warm_up(job["lift"])
@@ -746,10 +763,10 @@ def cmd_batch(args) -> int:
     s = run_batch(args.input, args.output, options, engine=engine, force=args.force, progress=not args.quiet)
     ok, skipped, failed = s.count("ok"), s.count("skipped"), s.failed
     frames = sum(r["frames"] or 0 for r in s.records if r["status"] == "ok")
-    print(f"{len(s.records)} item(s): {ok} ok, {skipped} skipped, {failed} failed; {frames} frame(s) lifted in "
-          f"{s.wall_s:.1f} s ({s.engine}); ledger {s.outdir / LEDGER_NAME}")
+    log.info(f"{len(s.records)} item(s): {ok} ok, {skipped} skipped, {failed} failed; {frames} frame(s) lifted in "
+             f"{s.wall_s:.1f} s ({s.engine}); ledger {s.outdir / LEDGER_NAME}")
     for r in [r for r in s.records if r["status"] == "failed"][:5]:
-        print(f"  failed: {r['input']}: {r['error']}")
+        log.warning(f"failed: {r['input']}: {r['error']}")
     if failed > 5:
-        print(f"  ... and {failed - 5} more (all in {LEDGER_NAME})")
+        log.warning(f"... and {failed - 5} more failed (all in {LEDGER_NAME})")
     return 1 if failed else 0

@@ -16,17 +16,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from .cliargs import (OneLineParser, add_lift_options, check_lift_options, check_output, count, fraction,
-                      non_negative, non_negative_count, number, positive)
+from .cliargs import (OneLineParser, add_lift_options, check_lift_options, check_output, count, filter_spec,
+                      fraction, non_negative, non_negative_count, number, positive)
 from .errors import InputError, Terminated
 
 __all__ = ["main"]
+
+log = logging.getLogger("monocap.cli")
 
 
 def _fail(msg: str) -> int:
@@ -122,9 +125,9 @@ def cmd_reconstruct(args) -> int:
                      **extra)
     rep = _last(diag.get("reprojection_px"))
     T = W.shape[0]
-    print(f"{args.method}: {T} frames, {skel.num_joints} joints ({skel.name}) in {dt:.3f} s "
-          f"({T / max(dt, 1e-9):.0f} frames/s)" + (f"; reprojection error {rep:.2f} px" if rep is not None else "")
-          + f" -> {out}")
+    log.info(f"{args.method}: {T} frames, {skel.num_joints} joints ({skel.name}) in {dt:.3f} s "
+             f"({T / max(dt, 1e-9):.0f} frames/s)" + (f"; reprojection error {rep:.2f} px" if rep is not None else "")
+             + f" -> {out}")
     return 0
 
 
@@ -161,6 +164,10 @@ def cmd_evaluate(args) -> int:
     return 0
 
 
+#: Human3.6M S9/S11 PA-MPJPE (mm) from the Stacked-Hourglass 2D (docs/bench_repnet.md); the mean-pose-depth
+#: baseline scores 115.7 mm there (all 232 sequence-camera pairs, 16 joints without Spine, Spine's 2D
+#: filled midway between Hip and Thorax)
+_H36M_PA_MM = {"repnet": 79.8, "supervised": 60.0}
 _DEMO_KW = {"pca": {"basis": "walk"}, "pca-periodic": {"basis": "walk"}, "pca-auto": {"basis": "walk"}}
 
 
@@ -191,8 +198,15 @@ def cmd_demo(args) -> int:
               f"({len(P) / lift_s:.0f} frames/s)" if lift_s else f"{dt:.3f} s ({len(P) / dt:.0f} frames/s)")
     print(f"{args.method} reconstruction: {timing}"
           + (f", {its} iterations" if its is not None else "") + (f", reprojection error {rep:.2f} px" if rep is not None else ""))
+    why = ""
+    if args.method in _H36M_PA_MM and res["pa_mpjpe_mm"] > base:
+        # a learned single-frame lifter off its training data, against a baseline handed the exact x, y
+        why = (f"; {args.method} trails the baseline here because it learned from Human3.6M's detected 2D and this is "
+               f"a CMU walk through a synthetic camera, where the baseline is given every joint's exact x, y and "
+               f"guesses only depth (on Human3.6M S9/S11 with detected 2D that baseline scores 115.7 mm, "
+               f"{args.method} {_H36M_PA_MM[args.method]:.1f} mm: README 'Which lifter')")
     print(f"PA-MPJPE {res['pa_mpjpe_mm']:.1f} mm (baseline mean-pose depth: {base:.1f} mm), "
-          f"PCK3D {res['pck3d_150mm_pct']:.1f} %, bone-length std {res['bone_length_std_mm']:.1f} mm")
+          f"PCK3D {res['pck3d_150mm_pct']:.1f} %, bone-length std {res['bone_length_std_mm']:.1f} mm{why}")
     if args.output:
         save_monocap_npz(args.output, keypoints_2d=obs.keypoints_2d, confidence=obs.confidence,
                          poses_3d=rec.poses_3d, skeleton=sk, fps=30.0, cameras=rec.cameras,
@@ -349,19 +363,19 @@ def cmd_lift(args) -> int:
     rep = run_lift(inputs, args.output, method=args.method, model=args.model, method_options=opts,
                    refine=refine, fit_2d=fit_2d, mode=args.mode, focal=args.focal,
                    fps=args.fps, render=args.render, tracking=None if args.tracking == "auto" else args.tracking == "on",
-                   progress=not args.quiet, log=(lambda m: None) if args.quiet else print)
+                   progress=not args.quiet, log=log.info, filter_spec=filter_spec(args))
     ts = rep["timings_s"]
     parts = [f"{k[:-2]} {v:.2f} s" for k, v in ts.items() if k != "total_s"]
     extras = [x for x, on in ((" + temporal refinement", rep["refined"]), (" + fit to the 2D", rep.get("fit_2d")))
               if on]
-    print(f"{len(args.input)} input(s), {rep['frames']} frame(s) as {rep['mode']}, {rep['lifted']} lifted with "
-          f"{rep['method']}{''.join(extras)}; {', '.join(parts)}; "
-          f"{rep['frames'] / max(ts['total_s'], 1e-9):.1f} frames/s end to end")
+    log.info(f"{len(args.input)} input(s), {rep['frames']} frame(s) as {rep['mode']}, {rep['lifted']} lifted with "
+             f"{rep['method']}{''.join(extras)}; {', '.join(parts)}; "
+             f"{rep['frames'] / max(ts['total_s'], 1e-9):.1f} frames/s end to end")
     if rep["failed"]:
         shown = list(rep["failed"].items())[:5]
-        print(f"{len(rep['failed'])} frame(s) not lifted: " + "; ".join(f"{k}: {v}" for k, v in shown)
-              + (" ..." if len(rep["failed"]) > 5 else "") + " (all in report.json)")
-    print(f"outputs in {args.output}: " + ", ".join(Path(v).name for v in rep["outputs"].values()) + ", report.json")
+        log.warning(f"{len(rep['failed'])} frame(s) not lifted: " + "; ".join(f"{k}: {v}" for k, v in shown)
+                    + (" ..." if len(rep["failed"]) > 5 else "") + " (all in report.json)")
+    log.info(f"outputs in {args.output}: " + ", ".join(Path(v).name for v in rep["outputs"].values()) + ", report.json")
     return 0
 
 
@@ -411,6 +425,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--offset", action="store_true", help="pca-periodic: also fit a constant per coefficient")
     p.add_argument("--model", help="repnet: model file from `monocap train repnet` (default: the shipped model, "
                    "trained on Human3.6M; see monocap/models/MODEL_CARD.md)")
+    p.add_argument("-q", "--quiet", action="store_true", help="warnings only")
+    p.add_argument("-v", "--verbose", action="store_true", help="also debug messages")
 
     p = sub.add_parser("evaluate", help="metrics of a predicted npz against a ground-truth npz")
     p.add_argument("prediction")
@@ -559,6 +575,10 @@ def _dispatch(argv: list[str]) -> int:
         from .repnet.supervised import main as train_supervised_main
         return train_supervised_main(argv[2:])
     args = ap.parse_args(argv)
+    from .console import configure, verbosity_level
+    # -q / -v of lift, batch and reconstruct; `skeletons -v` means "list the joints"
+    configure(verbosity_level(args.quiet, args.verbose) if args.command in ("lift", "batch", "reconstruct")
+              else logging.INFO)
     handlers = {"reconstruct": cmd_reconstruct, "evaluate": cmd_evaluate, "demo": cmd_demo,
                 "skeletons": cmd_skeletons, "basis": cmd_basis, "classify": cmd_classify,
                 "plot": cmd_plot, "train": _cmd_train, "lift": cmd_lift, "batch": _cmd_batch}

@@ -17,8 +17,8 @@ from typing import Callable, NoReturn
 
 from .errors import InputError
 
-__all__ = ["OneLineParser", "add_lift_options", "check_lift_options", "check_output", "output_problem", "number",
-           "positive", "non_negative", "fraction", "count", "non_negative_count"]
+__all__ = ["OneLineParser", "add_lift_options", "check_lift_options", "filter_spec", "FILTER_OPTIONS", "check_output",
+           "output_problem", "number", "positive", "non_negative", "fraction", "count", "non_negative_count"]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -118,6 +118,53 @@ def check_output(out: str | os.PathLike, inp=None, *, folder: bool = False) -> N
 
 
 # --------------------------------------------------------------------------- monocap lift's options
+#: ``--filter-*`` options: (flag, type, help); the filters each applies to are in :data:`_FILTER_TAKES`
+FILTER_OPTIONS = (
+    ("--filter-cutoff", positive, "one-euro: the cutoff when still (min_cutoff, Hz); butterworth: the cutoff (Hz, "
+     "below fps / 2)"),
+    ("--filter-beta", non_negative, "one-euro: how fast the cutoff rises with speed (per person height/s in 2D, "
+     "per m/s in 3D)"),
+    ("--filter-d-cutoff", positive, "one-euro: cutoff of the speed estimate (Hz, default 1)"),
+    ("--filter-window", number(int, lo=3), "savgol: window in frames (odd)"),
+    ("--filter-order", number(int, lo=0, hi=10), "savgol: polynomial degree (< window); butterworth: filter order "
+     "(1-10)"),
+    ("--filter-sigma", positive, "gaussian: standard deviation in frames"),
+)
+#: flag -> (the parameter's name in monocap.filters, the filters that take it)
+_FILTER_TAKES = {"--filter-cutoff": ("cutoff", ("one-euro", "butterworth")), "--filter-beta": ("beta", ("one-euro",)),
+                 "--filter-d-cutoff": ("d_cutoff", ("one-euro",)), "--filter-window": ("window", ("savgol",)),
+                 "--filter-order": ("order", ("savgol", "butterworth")), "--filter-sigma": ("sigma", ("gaussian",))}
+
+
+def filter_spec(args):
+    """The :class:`monocap.filters.FilterSpec` of parsed ``args`` (None for ``--filter none``); an
+    :class:`InputError` for a ``--filter-*`` option the chosen filter does not take."""
+    from .filters import FilterSpec
+    name = getattr(args, "filter", "none") or "none"
+    given = {flag: getattr(args, flag[2:].replace("-", "_"), None) for flag in _FILTER_TAKES}
+    given = {k: v for k, v in given.items() if v is not None}
+    if name == "none":
+        extra = [*given, *(["--filter-on"] if getattr(args, "filter_on", None) else [])]
+        if extra:
+            raise InputError(f"{extra[0]} needs a --filter (one-euro, savgol, butterworth or gaussian)")
+        return None
+    params = {}
+    for flag, v in given.items():
+        pname, takes = _FILTER_TAKES[flag]
+        if name not in takes:
+            raise InputError(f"{flag} applies to --filter {' and '.join(takes)}, not {name}")
+        params[pname] = v
+    if name == "savgol":
+        w = params.get("window")
+        if w is not None and w % 2 == 0:
+            raise InputError(f"--filter-window must be odd (a centred window), got {w}")
+        if w is not None and params.get("order") is not None and params["order"] >= w:
+            raise InputError(f"--filter-order {params['order']} must be below --filter-window {w}")
+    if name == "butterworth" and params.get("order") == 0:
+        raise InputError("--filter-order must be in [1, 10] for butterworth, got 0")
+    return FilterSpec(name, getattr(args, "filter_on", None) or "3d", params)
+
+
 def add_lift_options(p: argparse.ArgumentParser) -> None:
     """The options of ``monocap lift`` after INPUT and -o (shared with ``monocap batch``)."""
     p.add_argument("--method", choices=["auto", "supervised", "repnet", "blazepose", "kcs", "pca", "pca-periodic",
@@ -144,7 +191,15 @@ def add_lift_options(p: argparse.ArgumentParser) -> None:
                    help="side-by-side render (needs OpenCV): mp4 for sequences, png for one image")
     p.add_argument("--tracking", choices=["auto", "on", "off"], default="auto",
                    help="detector tracking between frames (auto: on for sequences, off for photos)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--filter", choices=["none", "one-euro", "savgol", "butterworth", "gaussian"], default="none",
+                   help="temporal filter of sequences (monocap.filters; README 'Filters'): one-euro (causal, adaptive), "
+                        "savgol, butterworth (zero phase), gaussian; default none")
+    p.add_argument("--filter-on", choices=["2d", "3d"], help="with --filter: 3d = the lifted poses, after the "
+                   "temporal refinement (default); 2d = the detections before lifting")
+    for opt, kind, what in FILTER_OPTIONS:
+        p.add_argument(opt, type=kind, help=what)
+    p.add_argument("-q", "--quiet", action="store_true", help="warnings only, no progress bar")
+    p.add_argument("-v", "--verbose", action="store_true", help="also debug messages (MediaPipe's own log too)")
 
 
 def check_lift_options(args) -> None:
@@ -153,3 +208,6 @@ def check_lift_options(args) -> None:
         raise InputError(f"--basis applies to --method pca and pca-periodic, not {args.method}")
     if args.model and args.method not in ("auto", "repnet", "supervised"):
         raise InputError(f"--model applies to --method auto, repnet and supervised, not {args.method}")
+    spec = filter_spec(args)
+    if spec is not None and args.fps is not None:
+        spec.check(args.fps)

@@ -12,21 +12,53 @@ confidence.  :func:`blazepose_to_coco17` picks the 17 COCO joints; landmarks wit
 """
 from __future__ import annotations
 
+import logging
 import os
+import sys
 from importlib import util as _importlib_util
 from pathlib import Path
 
 import numpy as np
 
+from .console import native_stderr_to_log
 from .io.keypoints import BLAZEPOSE33_NAMES, to_coco17
 from .methods.base import InputError
 
-__all__ = ["BlazePoseDetector", "blazepose_to_coco17", "blazepose_world_to_h36m17", "detector_available"]
+__all__ = ["BlazePoseDetector", "blazepose_to_coco17", "blazepose_world_to_h36m17", "detector_available",
+           "missing_mediapipe_message"]
+
+log = logging.getLogger(__name__)
+_KEYPOINT_FILES = "OpenPose --write_json output, a COCO keypoint-results JSON (MMPose, Detectron2, AlphaPose) or a " \
+                  "monocap .npz of 2D keypoints"
 
 
 def detector_available() -> bool:
     """True when mediapipe (the ``detect`` extra) is installed."""
     return _importlib_util.find_spec("mediapipe") is not None
+
+
+def missing_mediapipe_message(what: str = "2D detection", python: tuple[int, int] | None = None) -> str:
+    """Why ``what`` cannot run without mediapipe, and what to do, for this Python (or ``python``)."""
+    python = tuple(python or sys.version_info[:2])
+    py = f"{python[0]}.{python[1]}"
+    if python >= (3, 13):
+        return (f"{what} needs MediaPipe, and mediapipe 0.10.14 (the last release whose wheel holds the BlazePose "
+                f"full model) has no wheel for Python {py}: give a keypoint file instead ({_KEYPOINT_FILES}), or "
+                f"install monocap in a Python 3.10-3.12 environment with pip install 'monocap[detect]'")
+    return (f"{what} needs MediaPipe: pip install 'monocap[detect]' (mediapipe==0.10.14), or give a keypoint file "
+            f"({_KEYPOINT_FILES})")
+
+
+def _quiet_native_logs() -> None:
+    """What settings can do against MediaPipe's native chatter, before it is imported (the rest is
+    taken off the console by :func:`monocap.console.native_stderr_to_log`)."""
+    os.environ.setdefault("GLOG_minloglevel", "2")          # glog: errors and fatal only
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")      # TensorFlow / TFLite
+    try:
+        import absl.logging
+        absl.logging.set_verbosity(absl.logging.ERROR)
+    except ImportError:     # pragma: no cover - absl comes with mediapipe
+        pass
 
 
 def blazepose_to_coco17(landmarks: np.ndarray, visibility: np.ndarray, min_confidence: float = 0.2):
@@ -65,27 +97,33 @@ class BlazePoseDetector:
     def __init__(self, tracking: bool = True, min_detection_confidence: float = 0.5,
                  min_tracking_confidence: float = 0.5):
         if not detector_available():
-            raise InputError("2D detection needs MediaPipe: pip install 'monocap[detect]' "
-                             "(or give a keypoint file: OpenPose / COCO JSON, monocap .npz)")
-        os.environ.setdefault("GLOG_minloglevel", "2")      # MediaPipe's C++ start-up chatter
+            raise InputError(missing_mediapipe_message())
+        _quiet_native_logs()
         import warnings
         warnings.filterwarnings("ignore", message=r"SymbolDatabase\.GetPrototype", category=UserWarning)
-        from mediapipe.python.solutions import pose as mp_pose
-        model = Path(mp_pose.__file__).parents[2] / "modules" / "pose_landmark" / "pose_landmark_full.tflite"
-        if not model.is_file():
-            raise InputError(f"this mediapipe ({_mp_version()}) has no BlazePose full model in its wheel ({model}); "
-                             f"pip install mediapipe==0.10.14")
-        self._pose = mp_pose.Pose(static_image_mode=not tracking, model_complexity=1, smooth_landmarks=tracking,
-                                  enable_segmentation=False, min_detection_confidence=min_detection_confidence,
-                                  min_tracking_confidence=min_tracking_confidence)
+        with native_stderr_to_log(log, "mediapipe"):
+            from mediapipe.python.solutions import pose as mp_pose
+            model = Path(mp_pose.__file__).parents[2] / "modules" / "pose_landmark" / "pose_landmark_full.tflite"
+            if not model.is_file():
+                raise InputError(f"this mediapipe ({_mp_version()}) has no BlazePose full model in its wheel "
+                                 f"({model}); pip install mediapipe==0.10.14")
+            self._pose = mp_pose.Pose(static_image_mode=not tracking, model_complexity=1, smooth_landmarks=tracking,
+                                      enable_segmentation=False, min_detection_confidence=min_detection_confidence,
+                                      min_tracking_confidence=min_tracking_confidence)
         self.tracking = tracking
         self.last_world = np.full((33, 3), np.nan)
+        self._started = False           # the graph's calculators start (and print) on the first image
 
     def __call__(self, image: np.ndarray):
         img = np.ascontiguousarray(image)
         if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
             raise InputError(f"detector: expected an (H, W, 3) uint8 RGB image, got {img.shape} {img.dtype}")
-        res = self._pose.process(img)
+        if self._started:
+            res = self._pose.process(img)
+        else:
+            with native_stderr_to_log(log, "mediapipe"):
+                res = self._pose.process(img)
+            self._started = True
         self.last_world = np.full((33, 3), np.nan)
         if res.pose_landmarks is None:
             return None

@@ -220,18 +220,18 @@ def smooth(x, fps: float, name: str, mask=None, **params) -> np.ndarray:
 #: poses after the temporal refinement of :mod:`monocap.refine`.  Windows and widths in frames were
 #: tuned at 10 Hz and are kept as durations (``*_s``, seconds) so that they scale with ``fps``.
 TUNED: dict[str, dict[str, dict[str, float]]] = {
-    "3d": {"one-euro": {"cutoff": 0.5, "beta": 1.0, "d_cutoff": 1.0},
-           "savgol": {"window_s": 0.9, "order": 2},
-           "butterworth": {"cutoff": 1.5, "order": 2},
+    "3d": {"one-euro": {"cutoff": 2.0, "beta": 0.0, "d_cutoff": 1.0},
+           "savgol": {"window_s": 0.5, "order": 1},
+           "butterworth": {"cutoff": 1.0, "order": 2},
            "gaussian": {"sigma_s": 0.15}},
-    "3d refined": {"one-euro": {"cutoff": 0.5, "beta": 1.0, "d_cutoff": 1.0},
-                   "savgol": {"window_s": 0.9, "order": 2},
-                   "butterworth": {"cutoff": 1.5, "order": 2},
-                   "gaussian": {"sigma_s": 0.15}},
-    "2d": {"one-euro": {"cutoff": 0.5, "beta": 1.0, "d_cutoff": 1.0},
-           "savgol": {"window_s": 0.9, "order": 2},
+    "3d refined": {"one-euro": {"cutoff": 4.0, "beta": 10.0, "d_cutoff": 1.0},
+                   "savgol": {"window_s": 0.3, "order": 1},
+                   "butterworth": {"cutoff": 2.0, "order": 2},
+                   "gaussian": {"sigma_s": 0.125}},
+    "2d": {"one-euro": {"cutoff": 2.0, "beta": 10.0, "d_cutoff": 1.0},
+           "savgol": {"window_s": 0.9, "order": 3},
            "butterworth": {"cutoff": 1.5, "order": 2},
-           "gaussian": {"sigma_s": 0.15}},
+           "gaussian": {"sigma_s": 0.1}},
 }
 
 
@@ -278,6 +278,12 @@ class FilterSpec:
             out["order"] = min(out["order"], out["window"] - 1)
         return out
 
+    def check(self, fps: float, refined: bool = False) -> None:
+        """Raise :class:`InputError` when the parameters are meaningless at ``fps`` (e.g. a
+        Butterworth cutoff at or above half the frame rate), before any work is done."""
+        if self.active:
+            smooth(np.zeros((3, 1, 1)), fps, self.name, **self.resolved(fps, refined))
+
     def describe(self, fps: float, refined: bool = False) -> dict:
         """What ``report.json`` records."""
         return {"name": self.name, "on": self.on, "fps": float(fps),
@@ -289,10 +295,9 @@ def person_height(keypoints_2d, mask=None) -> float:
     """The median over frames of the observed joints' vertical extent (px); 1 when nothing is seen."""
     x = np.asarray(keypoints_2d, dtype=np.float64)
     ok = _observed(x, mask)
-    y = np.where(ok, x[..., 1], np.nan)
-    with np.errstate(all="ignore"):
-        h = np.nanmax(y, 1) - np.nanmin(y, 1)
-    h = h[np.isfinite(h) & (h > 0)]
+    y = np.nan_to_num(x[..., 1])
+    h = np.where(ok, y, -np.inf).max(1) - np.where(ok, y, np.inf).min(1)
+    h = h[(ok.sum(1) >= 2) & (h > 0)]
     return float(np.median(h)) if len(h) else 1.0
 
 
@@ -317,6 +322,7 @@ def filter_lift(spec: FilterSpec | None, fps: float, lift, kp):
     import dataclasses
     if spec is None or not spec.active:
         return lift(kp)
+    spec.check(fps)
     if spec.on == "2d":
         W = filter_sequence(kp.keypoints_2d, fps, spec, kp.confidence)
         res = lift(dataclasses.replace(kp, keypoints_2d=W))

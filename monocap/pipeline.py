@@ -30,6 +30,7 @@ frame; the refinement smooths it).
 from __future__ import annotations
 
 import json
+import logging
 import sys
 import time
 from dataclasses import dataclass, field
@@ -44,6 +45,7 @@ from .skeleton import convert, get_skeleton
 
 __all__ = ["LiftResult", "detect_frames", "lift_keypoints", "run_lift", "read_input_keypoints"]
 
+_log = logging.getLogger(__name__)
 _Y_UP = np.array([1.0, -1.0, -1.0])     # camera axes (y down, z away) -> x right, y up, z towards the camera
 _KEYPOINT_SUFFIXES = {".json", ".npz"}
 
@@ -92,7 +94,9 @@ def detect_frames(source, tracking: bool | None = None, progress: bool = True) -
     Returns coco17 :class:`Keypoints2D` (failed frames have confidence 0 and a reason in ``failed``;
     ``raw`` = the 33 BlazePose landmarks) and the detection time in seconds.
     """
-    from .detect import BlazePoseDetector
+    from .detect import BlazePoseDetector, detector_available, missing_mediapipe_message
+    if not detector_available():        # before the progress bar: the error is the only line
+        raise InputError(missing_mediapipe_message())
     tracking = source.kind != "image" if tracking is None else tracking
     P, C, names, failed, raw33, world33, sizes = [], [], [], {}, [], [], set()
     try:
@@ -347,14 +351,15 @@ def _output_stem(inputs: list[Path]) -> str:
 def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_options: dict | None = None,
              refine: bool | None = None, fit_2d: bool | None = None, mode: str = "auto",
              focal: float | None = None, fps: float | None = None, render: str = "auto", tracking=None,
-             progress: bool = True, log=print) -> dict:
+             progress: bool = True, log=_log.info, filter_spec=None) -> dict:
     """The whole ``monocap lift`` (see module doc).  Returns the report dict (also in report.json).
 
     ``input_path``: one path (image, folder, video, keypoint file) or a list of image files (a
     photo set).  ``mode``: ``auto`` | ``sequence`` | ``photos`` (:func:`choose_mode`); photos are
     lifted one by one: no tracking, no temporal refinement, no BVH (unrelated poses are no motion),
     one render PNG per photo.  ``fit_2d``: the per-image refinement towards the 2D
-    (:mod:`monocap.repnet.fit2d`); None = on for photos with RepNet.
+    (:mod:`monocap.repnet.fit2d`); None = on for photos with RepNet.  ``filter_spec``: a
+    :class:`monocap.filters.FilterSpec` for sequences (None = no filter).
     """
     from .io.atomic import atomic_write
     inputs = [Path(p) for p in (input_path if isinstance(input_path, (list, tuple)) else [input_path])]
@@ -381,7 +386,7 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
             f"{'a sequence' if mode == 'sequence' else 'photos, one by one'} ({why})")
         report = _lift_and_write(kp, kind, src, inputs, out, mode=mode, why=why, method=method, model=model,
                                  method_options=method_options, refine=refine, fit_2d=fit_2d, focal=focal, fps=fps,
-                                 render=render, timings=timings, log=log)
+                                 render=render, timings=timings, log=log, filter_spec=filter_spec)
         timings["total_s"] = time.perf_counter() - t_start
         report["timings_s"] = {k: round(v, 4) for k, v in timings.items()}
         report["frames_per_s"] = {k[:-2]: round(report["frames"] / v, 2) for k, v in timings.items() if v > 0}
@@ -398,7 +403,7 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
 
 
 def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, model, method_options, refine, fit_2d,
-                    focal, fps, render, timings, log) -> dict:
+                    focal, fps, render, timings, log, filter_spec=None) -> dict:
     from .export import root_trajectory, write_csv, write_json
     from .io.bvh import write_bvh
     from .io.npz import save_monocap_npz
@@ -419,12 +424,15 @@ def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, mode
                          skeleton="coco17", fps=fps, frame_names=np.asarray([str(n) for n in kp.frame_names]),
                          detections_blazepose33=kp.raw)
     if kind != "keypoints" and kp.interrupted is not None:
-        log(f"interrupted after {kp.interrupted} frame(s): lifting and writing those")
+        _log.warning(f"interrupted after {kp.interrupted} frame(s): lifting and writing those")
     if photos and refine:
-        log("--refine on ignored: photos are lifted one by one (use --mode sequence for frames of one video)")
+        _log.warning("--refine on ignored: photos are lifted one by one (use --mode sequence for frames of one video)")
     use_fit = (method in ("auto", *LIFTERS)) if fit_2d is None and photos else bool(fit_2d)
-    res = lift_keypoints(kp, method, model=model, refine=False if photos else refine, method_options=method_options,
-                         fit_2d=use_fit)
+    if photos and filter_spec is not None:
+        _log.warning("--filter ignored: photos are lifted one by one (use --mode sequence for frames of one video)")
+    from .filters import filter_lift
+    res = filter_lift(None if photos else filter_spec, fps, lambda k: lift_keypoints(
+        k, method, model=model, refine=False if photos else refine, method_options=method_options, fit_2d=use_fit), kp)
     timings.update(res.timings)
     t0 = time.perf_counter()
     cam = res.filled_poses() if not photos else np.nan_to_num(res.poses_cam)
@@ -461,7 +469,7 @@ def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, mode
         note = _render(out, stem, src, res, cam, status_out, fps, image_size, T, photos, render, kp.frame_names, files)
         if note:
             notes.append(note)
-            log(note)
+            _log.warning(note)
         timings["render_s"] = time.perf_counter() - t0
     lifted_fit = fit.fit_error_mm[lifted] if fit is not None and lifted.any() else None
     report = {"input": str(inputs[0]) if len(inputs) == 1 else [str(p) for p in inputs], "kind": kind,

@@ -68,10 +68,15 @@ def test_lift_with_a_sequence_method(tmp_path, capsys):
 def test_lift_openpose_folder_end_to_end(tmp_path, capsys):
     _openpose_walk(tmp_path / "op")
     out = tmp_path / "out"
-    assert main(["lift", str(tmp_path / "op"), "-o", str(out), "-q", "--render", "none"]) == 0
-    msg = capsys.readouterr().out
+    assert main(["lift", str(tmp_path / "op"), "-o", str(out), "--render", "none"]) == 0
+    cap = capsys.readouterr()
     # auto = the supervised baseline (the best lifter in the benchmarks), refined over the sequence
-    assert "30 frame(s) as sequence, 29 lifted with supervised + temporal refinement" in msg and "7: no person" in msg
+    assert "30 frame(s) as sequence, 29 lifted with supervised + temporal refinement" in cap.out
+    # a frame that was not lifted is a warning (on stderr, also with -q)
+    assert "monocap: warning: 1 frame(s) not lifted: 7: no person" in cap.err
+    assert main(["lift", str(tmp_path / "op"), "-o", str(tmp_path / "quiet"), "--render", "none", "-q"]) == 0
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err.strip() == "monocap: warning: 1 frame(s) not lifted: 7: no person (all in report.json)"
     rep = json.loads((out / "report.json").read_text())
     assert rep["failed"] == {"7": "no person"} and rep["refined"]
     assert rep["method"] == "supervised" and rep["model"].endswith("supervised_h36m_sh.safetensors")

@@ -6,6 +6,8 @@ with ``image=None`` and the reason in ``error``, so a long run reports it and go
 """
 from __future__ import annotations
 
+import sys
+
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -24,6 +26,11 @@ def require_cv2():
     try:
         import cv2
     except ImportError:
+        if sys.version_info >= (3, 13):     # the detect extra's OpenCV comes with mediapipe, which has no wheel here
+            raise InputError(f"reading images and videos needs OpenCV, which monocap gets with MediaPipe, and "
+                             f"MediaPipe has no wheel for Python {sys.version_info.major}.{sys.version_info.minor}: "
+                             f"give a keypoint file instead (OpenPose / COCO JSON, monocap .npz), or use Python "
+                             f"3.10-3.12 with pip install 'monocap[detect]'") from None
         raise InputError("reading images and videos needs OpenCV: pip install 'monocap[detect]'") from None
     return cv2
 

@@ -118,17 +118,18 @@ def check_output(out: str | os.PathLike, inp=None, *, folder: bool = False) -> N
 
 
 # --------------------------------------------------------------------------- monocap lift's options
-#: ``--filter-*`` options: (flag, type, help); the filters each applies to are in :data:`_FILTER_TAKES`
+#: ``--filter-*`` options: (flag, type, metavar, help); the filters each applies to are in :data:`_FILTER_TAKES`;
+#: unset ones take the defaults tuned for the filter's place (monocap.filters.TUNED, README 'Filters')
 FILTER_OPTIONS = (
-    ("--filter-cutoff", positive, "one-euro: the cutoff when still (min_cutoff, Hz); butterworth: the cutoff (Hz, "
-     "below fps / 2)"),
-    ("--filter-beta", non_negative, "one-euro: how fast the cutoff rises with speed (per person height/s in 2D, "
+    ("--filter-cutoff", positive, "HZ", "one-euro: the cutoff when still (min_cutoff); butterworth: the cutoff "
+     "(below fps / 2)"),
+    ("--filter-beta", non_negative, "B", "one-euro: how fast the cutoff rises with speed (per person height/s in 2D, "
      "per m/s in 3D)"),
-    ("--filter-d-cutoff", positive, "one-euro: cutoff of the speed estimate (Hz, default 1)"),
-    ("--filter-window", number(int, lo=3), "savgol: window in frames (odd)"),
-    ("--filter-order", number(int, lo=0, hi=10), "savgol: polynomial degree (< window); butterworth: filter order "
-     "(1-10)"),
-    ("--filter-sigma", positive, "gaussian: standard deviation in frames"),
+    ("--filter-d-cutoff", positive, "HZ", "one-euro: cutoff of the speed estimate"),
+    ("--filter-window", number(int, lo=3), "FRAMES", "savgol: window (odd)"),
+    ("--filter-order", number(int, lo=0, hi=10), "N", "savgol: polynomial degree (< window); butterworth: filter "
+     "order (1-10)"),
+    ("--filter-sigma", positive, "FRAMES", "gaussian: standard deviation"),
 )
 #: flag -> (the parameter's name in monocap.filters, the filters that take it)
 _FILTER_TAKES = {"--filter-cutoff": ("cutoff", ("one-euro", "butterworth")), "--filter-beta": ("beta", ("one-euro",)),
@@ -196,8 +197,9 @@ def add_lift_options(p: argparse.ArgumentParser) -> None:
                         "savgol, butterworth (zero phase), gaussian; default none")
     p.add_argument("--filter-on", choices=["2d", "3d"], help="with --filter: 3d = the lifted poses, after the "
                    "temporal refinement (default); 2d = the detections before lifting")
-    for opt, kind, what in FILTER_OPTIONS:
-        p.add_argument(opt, type=kind, help=what)
+    for opt, kind, metavar, what in FILTER_OPTIONS:
+        p.add_argument(opt, type=kind, metavar=metavar, help=what + " (default: tuned for the filter and its place, "
+                       "README 'Filters')")
     p.add_argument("-q", "--quiet", action="store_true", help="warnings only, no progress bar")
     p.add_argument("-v", "--verbose", action="store_true", help="also debug messages (MediaPipe's own log too)")
 

@@ -197,3 +197,17 @@ def _as_result(fn):
         r = fn(k)
         return R(r.poses_cam, r.diagnostics, r.refined)
     return lift
+
+
+def test_defaults_are_the_parameters_bench_refine_chose():
+    """monocap.filters.TUNED at 10 Hz is the table of docs/bench_refine.md (training subjects only)."""
+    from pathlib import Path
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "bench_refine.md").read_text(encoding="utf-8")
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in doc.splitlines()
+            if line.startswith("| 3d ") or line.startswith("| 2d ")]
+    rows = [r for r in rows if r[1] != "none"]
+    assert len(rows) == 12
+    for place, name, params, *_ in rows:
+        spec = FilterSpec(name, place.split()[0])
+        chosen = {k: float(v) for k, v in (p.split() for p in params.split(", "))}
+        assert spec.resolved(10.0, refined=place == "3d refined") == pytest.approx(chosen), (place, name)

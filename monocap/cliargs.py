@@ -17,8 +17,8 @@ from typing import Callable, NoReturn
 
 from .errors import InputError
 
-__all__ = ["OneLineParser", "add_lift_options", "check_lift_options", "check_output", "output_problem", "number",
-           "positive", "non_negative", "fraction", "count", "non_negative_count", "formats"]
+__all__ = ["OneLineParser", "add_lift_options", "check_lift_options", "filter_spec", "FILTER_OPTIONS", "check_output",
+           "output_problem", "number", "positive", "non_negative", "fraction", "count", "non_negative_count", "formats"]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -128,6 +128,54 @@ def formats(text: str) -> tuple[str, ...]:
 
 
 # --------------------------------------------------------------------------- monocap lift's options
+#: ``--filter-*`` options: (flag, type, metavar, help); the filters each applies to are in :data:`_FILTER_TAKES`;
+#: unset ones take the defaults tuned for the filter's place (monocap.filters.TUNED, README 'Filters')
+FILTER_OPTIONS = (
+    ("--filter-cutoff", positive, "HZ", "one-euro: the cutoff when still (min_cutoff); butterworth: the cutoff "
+     "(below fps / 2)"),
+    ("--filter-beta", non_negative, "B", "one-euro: how fast the cutoff rises with speed (per person height/s in 2D, "
+     "per m/s in 3D)"),
+    ("--filter-d-cutoff", positive, "HZ", "one-euro: cutoff of the speed estimate"),
+    ("--filter-window", number(int, lo=3), "FRAMES", "savgol: window (odd)"),
+    ("--filter-order", number(int, lo=0, hi=10), "N", "savgol: polynomial degree (< window); butterworth: filter "
+     "order (1-10)"),
+    ("--filter-sigma", positive, "FRAMES", "gaussian: standard deviation"),
+)
+#: flag -> (the parameter's name in monocap.filters, the filters that take it)
+_FILTER_TAKES = {"--filter-cutoff": ("cutoff", ("one-euro", "butterworth")), "--filter-beta": ("beta", ("one-euro",)),
+                 "--filter-d-cutoff": ("d_cutoff", ("one-euro",)), "--filter-window": ("window", ("savgol",)),
+                 "--filter-order": ("order", ("savgol", "butterworth")), "--filter-sigma": ("sigma", ("gaussian",))}
+
+
+def filter_spec(args):
+    """The :class:`monocap.filters.FilterSpec` of parsed ``args`` (None for ``--filter none``); an
+    :class:`InputError` for a ``--filter-*`` option the chosen filter does not take."""
+    from .filters import FilterSpec
+    name = getattr(args, "filter", "none") or "none"
+    given = {flag: getattr(args, flag[2:].replace("-", "_"), None) for flag in _FILTER_TAKES}
+    given = {k: v for k, v in given.items() if v is not None}
+    if name == "none":
+        extra = [*given, *(["--filter-on"] if getattr(args, "filter_on", None) else [])]
+        if extra:
+            raise InputError(f"{extra[0]} needs a --filter (one-euro, savgol, butterworth or gaussian)")
+        return None
+    params = {}
+    for flag, v in given.items():
+        pname, takes = _FILTER_TAKES[flag]
+        if name not in takes:
+            raise InputError(f"{flag} applies to --filter {' and '.join(takes)}, not {name}")
+        params[pname] = v
+    if name == "savgol":
+        w = params.get("window")
+        if w is not None and w % 2 == 0:
+            raise InputError(f"--filter-window must be odd (a centred window), got {w}")
+        if w is not None and params.get("order") is not None and params["order"] >= w:
+            raise InputError(f"--filter-order {params['order']} must be below --filter-window {w}")
+    if name == "butterworth" and params.get("order") == 0:
+        raise InputError("--filter-order must be in [1, 10] for butterworth, got 0")
+    return FilterSpec(name, getattr(args, "filter_on", None) or "3d", params)
+
+
 def add_lift_options(p: argparse.ArgumentParser) -> None:
     """The options of ``monocap lift`` after INPUT and -o (shared with ``monocap batch``)."""
     p.add_argument("--method", choices=["auto", "supervised", "repnet", "blazepose", "kcs", "pca", "pca-periodic",
@@ -167,7 +215,16 @@ def add_lift_options(p: argparse.ArgumentParser) -> None:
                    help="--people all: frames a person may be unseen and keep their number (default: 1 s at the fps)")
     p.add_argument("--track-min", type=count, metavar="FRAMES",
                    help="--people all: frames a person must be seen in to count, shorter tracks are noise (default 5)")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--filter", choices=["none", "one-euro", "savgol", "butterworth", "gaussian"], default="none",
+                   help="temporal filter of sequences (monocap.filters; README 'Filters'): one-euro (causal, adaptive), "
+                        "savgol, butterworth (zero phase), gaussian; default none")
+    p.add_argument("--filter-on", choices=["2d", "3d"], help="with --filter: 3d = the lifted poses, after the "
+                   "temporal refinement (default); 2d = the detections before lifting")
+    for opt, kind, metavar, what in FILTER_OPTIONS:
+        p.add_argument(opt, type=kind, metavar=metavar, help=what + " (default: tuned for the filter and its place, "
+                       "README 'Filters')")
+    p.add_argument("-q", "--quiet", action="store_true", help="warnings only, no progress bar")
+    p.add_argument("-v", "--verbose", action="store_true", help="also debug messages (MediaPipe's own log too)")
 
 
 def check_lift_options(args) -> None:
@@ -180,3 +237,6 @@ def check_lift_options(args) -> None:
         raise InputError("--formats has video but --render is none; drop one of them")
     if args.people == "largest" and (args.track_gap is not None or args.track_min is not None):
         raise InputError("--track-gap and --track-min apply to --people all or auto, not largest")
+    spec = filter_spec(args)
+    if spec is not None and args.fps is not None:
+        spec.check(args.fps)

@@ -37,6 +37,7 @@ frame; the refinement smooths it).
 from __future__ import annotations
 
 import json
+import logging
 import sys
 import time
 from dataclasses import dataclass, field
@@ -51,6 +52,7 @@ from .skeleton import convert, get_skeleton
 
 __all__ = ["LiftResult", "detect_frames", "lift_keypoints", "run_lift", "read_input_keypoints"]
 
+_log = logging.getLogger(__name__)
 _Y_UP = np.array([1.0, -1.0, -1.0])     # camera axes (y down, z away) -> x right, y up, z towards the camera
 _KEYPOINT_SUFFIXES = {".json", ".npz"}
 
@@ -99,7 +101,9 @@ def detect_frames(source, tracking: bool | None = None, progress: bool = True) -
     Returns coco17 :class:`Keypoints2D` (failed frames have confidence 0 and a reason in ``failed``;
     ``raw`` = the 33 BlazePose landmarks) and the detection time in seconds.
     """
-    from .detect import BlazePoseDetector
+    from .detect import BlazePoseDetector, detector_available, missing_mediapipe_message
+    if not detector_available():        # before the progress bar: the error is the only line
+        raise InputError(missing_mediapipe_message())
     tracking = source.kind != "image" if tracking is None else tracking
     P, C, names, failed, raw33, world33, sizes = [], [], [], {}, [], [], set()
     try:
@@ -361,7 +365,7 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
              refine: bool | None = None, fit_2d: bool | None = None, mode: str = "auto",
              focal: float | None = None, fps: float | None = None, render: str = "auto", tracking=None,
              people: str = "auto", track_gap: int | None = None, track_min: int | None = None,
-             progress: bool = True, log=print, formats=None) -> dict:
+             progress: bool = True, log=_log.info, formats=None, filter_spec=None) -> dict:
     """The whole ``monocap lift`` (see module doc).  Returns the report dict (also in report.json).
 
     ``input_path``: one path (image, folder, video, keypoint file) or a list of image files (a
@@ -373,6 +377,7 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
     ``people``, ``track_gap``, ``track_min``: several people in a keypoint file
     (:func:`monocap.tracking.people_to_lift`): one result per tracked person, ``<stem>_person<N>.*``,
     the tracks in the report's ``people``.
+    ``filter_spec``: a :class:`monocap.filters.FilterSpec` for sequences (None = no filter).
     """
     from .export import DEFAULT_FORMATS, parse_formats
     from .io.atomic import atomic_write
@@ -409,7 +414,8 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
             if people_info.get("note"):
                 log(people_info["note"])
         lift_args = dict(mode=mode, why=why, method=method, model=model, method_options=method_options, refine=refine,
-                         fit_2d=fit_2d, focal=focal, fps=fps, render=render, log=log, formats=formats)
+                         fit_2d=fit_2d, focal=focal, fps=fps, render=render, log=log, formats=formats,
+                         filter_spec=filter_spec)
         if len(persons) == 1:
             report = _lift_and_write(persons[0][1], kind, src, inputs, out, timings=timings, **lift_args)
             for row in (people_info or {}).get("tracks", ()):        # one person tracked among noise
@@ -470,7 +476,7 @@ def _lift_people(persons, info, whole, kind, src, inputs, out: Path, timings: di
 
 
 def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, model, method_options, refine, fit_2d,
-                    focal, fps, render, timings, log, formats, stem: str | None = None) -> dict:
+                    focal, fps, render, timings, log, formats, stem: str | None = None, filter_spec=None) -> dict:
     from .export import root_trajectory, write_lift_outputs
     from .io.npz import save_monocap_npz
     stem = stem or _output_stem(inputs)
@@ -490,12 +496,15 @@ def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, mode
                          skeleton="coco17", fps=fps, frame_names=np.asarray([str(n) for n in kp.frame_names]),
                          detections_blazepose33=kp.raw)
     if kind != "keypoints" and kp.interrupted is not None:
-        log(f"interrupted after {kp.interrupted} frame(s): lifting and writing those")
+        _log.warning(f"interrupted after {kp.interrupted} frame(s): lifting and writing those")
     if photos and refine:
-        log("--refine on ignored: photos are lifted one by one (use --mode sequence for frames of one video)")
+        _log.warning("--refine on ignored: photos are lifted one by one (use --mode sequence for frames of one video)")
     use_fit = (method in ("auto", *LIFTERS)) if fit_2d is None and photos else bool(fit_2d)
-    res = lift_keypoints(kp, method, model=model, refine=False if photos else refine, method_options=method_options,
-                         fit_2d=use_fit)
+    if photos and filter_spec is not None:
+        _log.warning("--filter ignored: photos are lifted one by one (use --mode sequence for frames of one video)")
+    from .filters import filter_lift
+    res = filter_lift(None if photos else filter_spec, fps, lambda k: lift_keypoints(
+        k, method, model=model, refine=False if photos else refine, method_options=method_options, fit_2d=use_fit), kp)
     timings.update(res.timings)
     t0 = time.perf_counter()
     cam = res.filled_poses() if not photos else np.nan_to_num(res.poses_cam)
@@ -521,7 +530,7 @@ def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, mode
         note = _render(out, stem, src, res, cam, status_out, fps, image_size, T, photos, render, kp.frame_names, files)
         if note:
             notes.append(note)
-            log(note)
+            _log.warning(note)
         timings["render_s"] = time.perf_counter() - t0
     lifted_fit = fit.fit_error_mm[lifted] if fit is not None and lifted.any() else None
     report = {"input": str(inputs[0]) if len(inputs) == 1 else [str(p) for p in inputs], "kind": kind,

@@ -3,7 +3,6 @@
 The shipped ``walk`` basis holds no subject-35 trial; the demo walk is subject 35's 35_01, so this
 is the unseen-subject case of ``monocap bench unseen`` on one walk.
 """
-import numpy as np
 import pytest
 
 from monocap.cli import main

@@ -109,8 +109,8 @@ def cmd_reconstruct(args) -> int:
     t0 = time.perf_counter()
     rec = fn(W, skel, conf, **_method_kwargs(args))
     if args.person_fit:
-        from .refine import PERSON_FIT, refine_sequence
-        rec = refine_sequence(W, skel, rec, conf, PERSON_FIT)
+        from .refine import fit_person
+        rec = fit_person(W, skel, rec, conf)
         rec.diagnostics.update(method=f"{args.method} + person fit", person_fit=True)
     dt = time.perf_counter() - t0
     if rec.skeleton.joints != skel.joints:      # the method lifted on its own joint set (repnet)
@@ -436,7 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--offset", action="store_true", help="pca-periodic: also fit a constant per coefficient")
     p.add_argument("--person-fit", action="store_true",
                    help="refine the result for a person the basis never saw: their own constant bone lengths, a "
-                        "strong tie to the 2D, a weak pull to the method's poses (monocap.refine.PERSON_FIT; "
+                        "strong tie to the 2D, a weak pull to the method's poses (monocap.refine.fit_person: the tie to the 2D as strong as its noise allows; "
                         "`monocap bench unseen`); not for repnet/supervised")
     p.add_argument("--model", help="repnet: model file from `monocap train repnet` (default: the shipped model, "
                    "trained on Human3.6M; see monocap/models/MODEL_CARD.md)")

@@ -164,7 +164,7 @@ PIPELINE_METHODS = ("auto", "blazepose")
 #: the single-frame learned lifters (refined over time for sequences, fitted to their 2D for photos)
 LIFTERS = ("repnet", "supervised")
 #: Sequence methods whose result ``refine`` (default on) fits to the person: their own bone lengths, a strong
-#: tie to the 2D (:data:`monocap.refine.PERSON_FIT`; `monocap bench unseen`: the shipped walk basis on subjects
+#: tie to the 2D (:func:`monocap.refine.fit_person`; `monocap bench unseen`: the shipped walk basis on subjects
 #: it never saw)
 PERSON_FIT_METHODS = ("pca", "pca-periodic", "pca-auto")
 #: what ``--method auto`` lifts with: the lifter the benchmarks show best (README, "Which lifter"):
@@ -264,8 +264,10 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
         t0 = time.perf_counter()
         # the frames without a person are gaps: refine the lifted frames as one sequence
         if refine_config is None and method in PERSON_FIT_METHODS:
-            from .refine import PERSON_FIT as refine_config
-        ref = refine_sequence(Wg, sk, rec, mg, refine_config)
+            from .refine import fit_person
+            ref = fit_person(Wg, sk, rec, mg)
+        else:
+            ref = refine_sequence(Wg, sk, rec, mg, refine_config)
         timings["refine_s"] = time.perf_counter() - t0
         Xc, s, c = ref.poses_3d, camera_scale(ref.cameras), ref.translations
         diag["mirrored_frames"] = ref.diagnostics["mirrored_frames"]

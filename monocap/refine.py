@@ -41,7 +41,7 @@ from .camera import camera_rotation, camera_scale
 from .methods.base import InputError, Reconstruction, check_observations, single_blas_thread
 from .skeleton import Skeleton
 
-__all__ = ["RefineConfig", "PERSON_FIT", "refine_sequence", "mirror_viterbi"]
+__all__ = ["RefineConfig", "PERSON_FIT", "fit_person", "person_fit_config", "refine_sequence", "mirror_viterbi"]
 
 
 @dataclass
@@ -59,14 +59,20 @@ class RefineConfig:
 
 
 #: Weights for fitting a sequence method's result (Sec. 4.1 pose-basis NRSfM) to a person it was not
-#: trained on: a strong tie to the 2D (``w_data`` 10, against 0.03 for the noisy per-frame RepNet
-#: lifts), a weak pull to the basis poses (``w_prior`` 0.1), the person's own bone lengths ``L``
-#: held constant over the sequence, no mirror pass (the basis poses are not mirrored frame by frame).
-#: A 6-component basis cannot represent a walker it never saw (projecting an unseen subject's true
-#: poses onto the leave-one-subject-out basis leaves 32.8 mm PA-MPJPE on the CMU walks); this fit
-#: keeps the basis where the 2D does not decide (depth) and the 2D where it does.  Chosen on CMU
-#: subjects 02, 07, 08, 133 (clean, camera path 0; `monocap bench unseen` reports every subject).
+#: trained on, for clean 2D (:func:`person_fit_config` lowers ``w_data`` with the 2D's noise): a strong
+#: tie to the 2D (``w_data`` 10, against 0.03 for the noisy per-frame RepNet lifts), a weak pull to
+#: the basis poses (``w_prior`` 0.1), the person's own bone lengths ``L`` held constant over the
+#: sequence, no mirror pass.  A 6-component basis cannot represent a walker it never saw (projecting
+#: an unseen subject's true poses onto the leave-one-subject-out basis leaves 32.8 mm PA-MPJPE on the
+#: CMU walks); this fit keeps the basis where the 2D does not decide (depth) and the 2D where it
+#: does.  Chosen on CMU subjects 02, 07, 08, 133 (`monocap bench unseen` reports every subject).
 PERSON_FIT = RefineConfig(w_data=10.0, w_prior=0.1, mirror=False)
+#: :func:`person_fit_config`: ``w_data = min(PERSON_FIT.w_data, PERSON_FIT_W_AT_REF * (ref / sigma)^2)``,
+#: sigma the 2D noise in metres (a Gaussian likelihood's weight is 1 / sigma^2).  On subjects 02, 07,
+#: 08, 133 with 5 % noise (sigma 12-31 mm) the best constant weight was 0.3-1 (w 10: worse than no
+#: fit at all), on clean 2D (sigma ~ 1 mm) 10.
+PERSON_FIT_W_AT_REF = 0.5
+PERSON_FIT_SIGMA_REF_M = 0.015
 
 
 def mirror_viterbi(Xc: np.ndarray, flip_cost: float = 0.02) -> np.ndarray:
@@ -207,4 +213,29 @@ def refine_sequence(keypoints_2d, skeleton: Skeleton, initial: Reconstruction, c
                                                "energy": [e_start, e_end], "refine_s": time.perf_counter() - t0})
     err = np.linalg.norm(rec.reprojection() - W, axis=-1)
     rec.diagnostics["reprojection_px"] = [float((err * (m > 0)).sum() / max((m > 0).sum(), 1))]
+    return rec
+
+
+def person_fit_config(keypoints_2d, confidence, scale_px_per_m: float) -> RefineConfig:
+    """:data:`PERSON_FIT` with its 2D weight set from the noise of ``keypoints_2d`` ``(T, J, 2)``
+    (px; :func:`monocap.methods.kcs.estimate_noise_px`, from second temporal differences) at
+    ``scale_px_per_m`` (the camera scale, px per metre)."""
+    from dataclasses import replace
+    from .methods.kcs import estimate_noise_px
+    W = np.asarray(keypoints_2d, dtype=np.float64)
+    m = np.ones(W.shape[:2]) if confidence is None else np.asarray(confidence, dtype=np.float64)
+    sigma = estimate_noise_px(np.nan_to_num(W), m * np.isfinite(W).all(-1)) / max(float(scale_px_per_m), 1e-12)
+    w = PERSON_FIT.w_data if sigma <= 0 else min(PERSON_FIT.w_data,
+                                                 PERSON_FIT_W_AT_REF * (PERSON_FIT_SIGMA_REF_M / sigma) ** 2)
+    return replace(PERSON_FIT, w_data=float(w))
+
+
+def fit_person(keypoints_2d, skeleton: Skeleton, initial: Reconstruction, confidence=None) -> Reconstruction:
+    """A sequence method's result ``initial`` fitted to the person of ``keypoints_2d`` ``(T, J, 2)``:
+    :func:`refine_sequence` with :func:`person_fit_config` (their own constant bone lengths, a tie to
+    the 2D as strong as its noise allows, a weak pull to ``initial``'s poses).  The weight used is in
+    ``diagnostics["person_fit_w_data"]``."""
+    cfg = person_fit_config(keypoints_2d, confidence, float(np.median(camera_scale(initial.cameras))))
+    rec = refine_sequence(keypoints_2d, skeleton, initial, confidence, cfg)
+    rec.diagnostics["person_fit_w_data"] = cfg.w_data
     return rec

@@ -1,4 +1,4 @@
-"""The person fit (monocap.refine.PERSON_FIT) after a sequence method, on a walker the basis never saw.
+"""The person fit (monocap.refine.fit_person) after a sequence method, on a walker the basis never saw.
 
 The shipped ``walk`` basis holds no subject-35 trial; the demo walk is subject 35's 35_01, so this
 is the unseen-subject case of ``monocap bench unseen`` on one walk.
@@ -10,7 +10,7 @@ from monocap.data import demo_walk
 from monocap.io.npz import load_monocap_npz, save_monocap_npz
 from monocap.methods import reconstruct_pca, reconstruct_pca_periodic
 from monocap.metrics import bone_length_std, pa_mpjpe
-from monocap.refine import PERSON_FIT, refine_sequence
+from monocap.refine import PERSON_FIT, fit_person, person_fit_config
 from monocap.simulate import simulate_observations
 
 
@@ -21,7 +21,8 @@ def test_person_fit_lowers_the_error_of_the_basis_on_an_unseen_walker(fn):
     for seed in (0, 1):
         obs = simulate_observations(P, sk, seed=seed)
         rec = fn(obs.keypoints_2d, sk, obs.confidence, basis="walk")
-        fit = refine_sequence(obs.keypoints_2d, sk, rec, obs.confidence, PERSON_FIT)
+        fit = fit_person(obs.keypoints_2d, sk, rec, obs.confidence)
+        assert fit.diagnostics["person_fit_w_data"] == PERSON_FIT.w_data      # clean 2D: the full weight
         before, after = pa_mpjpe(rec.poses_3d, P).mean(), pa_mpjpe(fit.poses_3d, P).mean()
         gains.append(before - after)
         # one set of bone lengths for the whole sequence (the person's own)
@@ -46,3 +47,11 @@ def test_reconstruct_person_fit_on_the_command_line(tmp_path):
     # single-frame lifters are refused before any work
     assert main(["reconstruct", str(inp), "--method", "repnet", "--person-fit", "-o", str(tmp_path / "r.npz")]) == 2
     assert not (tmp_path / "r.npz").exists()
+
+
+def test_the_tie_to_the_2d_loosens_with_its_noise():
+    P, sk = demo_walk()
+    w = [person_fit_config(simulate_observations(P, sk, seed=0, noise_pct=n).keypoints_2d, None, 140.0).w_data
+         for n in (0.0, 2.0, 5.0, 10.0)]
+    assert w[0] == PERSON_FIT.w_data and w[0] >= w[1] > w[2] > w[3] > 0, w
+    assert 0.2 < w[2] < 3.0, w          # the range that was best at 5 % noise on the tuning subjects

@@ -70,6 +70,7 @@ class Job:
 JOBS = (
     Job("kcs", "monocap.bench.kcs", "4.2"),
     Job("pca", "monocap.bench.pca", "4.2", full=("--h36m", "--table41"), quick=("--quick", "--table41")),
+    Job("unseen", "monocap.bench.unseen", "unseen", full=("--paths", "1"), quick=("--quick",)),
     Job("repnet", "monocap.bench.repnet", "5.2", workers=False,
         seeds="Table 5.6 noise seed 0 (`--seed`); every other row is deterministic (fixed models, all frames)"),
     Job("crossdataset", "monocap.bench.crossdataset", "cross-dataset", workers=False, optional=True,
@@ -83,6 +84,8 @@ SECTIONS = {
             "`bench pca` prints it with `--table41`."),
     "4.2": ("Table 4.2: PA-MPJPE (mm), CMU walk35 / jump and Human3.6M (Sec. 4.1 row 4.1, Sec. 4.2 row KCS)",
             "`bench kcs` and `bench pca` print it."),
+    "unseen": ("Unseen people: leave-one-subject-out on the CMU walks (Sec. 4.1, KCS, baselines; PROTOCOLS.md)",
+               "`bench unseen` prints it."),
     "5.1": ("Table 5.1: Human3.6M Protocol I (MPJPE, mm)", "`bench repnet` prints it."),
     "5.2": ("Table 5.2: Human3.6M Protocol II (PA-MPJPE, mm)", "`bench repnet` prints it."),
     "5.3": ("Table 5.3: Human3.6M mean / median PA-MPJPE and PCK3D", "`bench repnet` prints it."),
@@ -452,7 +455,7 @@ def parse_report(text: str) -> dict[tuple[str, ...], str]:
 #: rounding boundary (another BLAS build, another numpy) is not a change.  The iterative
 #: solvers of Table 4.1 / 4.2 (IRLS, L-BFGS, alternations) stop on tolerances, so their last
 #: digits can move with the linear-algebra library; networks run in float32.
-CHECK_REL_TOLERANCE: dict[str, float] = {"Table 4.1:": 2e-3, "Table 4.2:": 2e-3}
+CHECK_REL_TOLERANCE: dict[str, float] = {"Table 4.1:": 2e-3, "Table 4.2:": 2e-3, "Unseen people:": 2e-3}
 CHECK_REL_TOLERANCE_DEFAULT = 1e-3
 #: Rows whose numbers ``--check`` requires to be present and finite but does not compare: Dai et
 #: al. 2012 [17] on these inputs picks its corrective Gram matrix from a null space whose boundary

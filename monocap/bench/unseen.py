@@ -11,15 +11,16 @@ Rows:
 
 * Sec. 4.1 non-periodic (beta = 3) and periodic with k = 6 base poses: the thesis's form, as shipped;
 * the same with k = 10 (the first 6 components are the k = 6 basis: PCA components are nested);
-* ``+ person fit``: the Sec. 4.1 result refined with :data:`monocap.refine.PERSON_FIT` (the
-  person's own constant bone lengths, a strong tie to the 2D, a weak pull to the basis poses);
+* ``+ person fit``: the Sec. 4.1 result refined with :func:`monocap.refine.fit_person` (the
+  person's own constant bone lengths, a tie to the 2D as strong as its noise allows, a weak pull to
+  the basis poses);
 * KCS (Sec. 4.2, learning-free, so the same on every subject), and KCS + person fit;
 * the constant-pose and mean-pose-depth baselines (:mod:`monocap.methods.baselines`).
 
 Reported: per condition the mean over subjects (each subject = mean over its walks and paths) and
 the worst subject, beside the thesis's in-subject walk35 number (Table 4.2, bases from subject 35's
-other walks); and a per-subject table for the first condition.  ``PERSON_FIT``'s weights were
-chosen on subjects 02, 07, 08 and 133 (clean, path 0), so the table also gives the mean over the
+other walks); and a per-subject table for the first condition.  The person fit's weights were
+chosen on subjects 02, 07, 08 and 133 (clean and 5 % noise, path 0), so the table also gives the mean over the
 other subjects.  Metric: PA-MPJPE (mm, proper rotations), mean over frames.
 """
 from __future__ import annotations
@@ -36,14 +37,14 @@ from ..cliargs import OneLineParser, count
 from ..metrics import pa_mpjpe
 from ..methods import (reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose, reconstruct_pca,
                        reconstruct_pca_periodic)
-from ..refine import PERSON_FIT, refine_sequence
+from ..refine import fit_person
 from ..simulate import simulate_observations
 from ..skeleton import get_skeleton
 from .common import machine_line, parallel_map, print_table, require_data
 
 #: Thesis Table 4.2, walk35 (in-subject: bases from subject 35's other walks).
 THESIS_WALK35 = {"4.1": 11.22, "KCS": 18.94}
-#: The subjects PERSON_FIT's weights were chosen on.
+#: The subjects the person fit's weights were chosen on.
 TUNING_SUBJECTS = ("02", "07", "08", "133")
 CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(noise_pct=0.0, occlusion=0.1),
               "noise 5%": dict(noise_pct=5.0, occlusion=0.0)}
@@ -60,6 +61,13 @@ def subject_walks() -> dict[str, dict[str, np.ndarray]]:
     for f in sorted(d.glob("*_*.bvh")):
         out[f.stem.split("_")[0]][f.stem] = read_bvh(f).resample(30.0).convert("h36m17").poses_3d
     return dict(out)
+
+
+def loso_basis(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 10):
+    """The pose basis for test subject ``subject``: PCA of the walks of every other subject except
+    subject 35 (the shipped ``walk`` basis's recipe without the test subject)."""
+    train = {n: P for t, d in walks.items() if t not in (subject, "35") for n, P in d.items()}
+    return fit_basis(list(train.values()), get_skeleton("h36m17"), k, sources=list(train))
 
 
 def _task(item):
@@ -80,7 +88,7 @@ def _task(item):
         return r
 
     def fit(base):
-        return lambda: refine_sequence(W, sk, done[base] if base in done else base_fn[base](), m, PERSON_FIT)
+        return lambda: fit_person(W, sk, done[base] if base in done else base_fn[base](), m)
 
     b6 = basis.truncated(6)
     base_fn = {"4.1 non-periodic k=6 (thesis, shipped)": lambda: reconstruct_pca(W, sk, m, basis=b6),
@@ -141,11 +149,9 @@ def run(argv: list[str] | None = None) -> int:
     cmd = "monocap bench unseen " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
     print(f"# monocap bench unseen\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths 0..{paths - 1} per walk  \n"
           f"{machine_line()}\n")
-    sk = get_skeleton("h36m17")
     items = []
     for s in subjects:
-        train = [P for t, d in walks.items() if t not in (s, "35") for P in d.values()]
-        basis = fit_basis(train, sk, 10, sources=[n for t, d in walks.items() if t not in (s, "35") for n in d])
+        basis = loso_basis(walks, s)
         for trial, P in list(walks[s].items())[:nwalk]:
             items += [(s, trial, P, basis, v, c, rows) for c in conds for v in range(paths)]
     print(f"{len(subjects)} test subjects, {len({(i[0], i[1]) for i in items})} walks, {paths} path(s), "

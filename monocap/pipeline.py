@@ -163,10 +163,11 @@ def read_input_keypoints(path: Path) -> Keypoints2D:
 PIPELINE_METHODS = ("auto", "blazepose")
 #: the single-frame learned lifters (refined over time for sequences, fitted to their 2D for photos)
 LIFTERS = ("repnet", "supervised")
-#: Sequence methods whose result ``refine`` (default on) fits to the person: their own bone lengths, a strong
-#: tie to the 2D (:func:`monocap.refine.fit_person`; `monocap bench unseen`: the shipped walk basis on subjects
-#: it never saw)
-PERSON_FIT_METHODS = ("pca", "pca-periodic", "pca-auto")
+#: Sequence methods whose result ``refine`` (default on) fits to the person: their own bone lengths, a tie to
+#: the 2D as strong as its noise allows (:func:`monocap.refine.fit_person`).  `monocap bench unseen` (CMU
+#: walks of subjects the basis never saw, mean over 25 subjects): pca 40.8 -> 30.0 mm clean, 44.8 -> 36.8
+#: at 5 % noise; KCS 37.2 -> 36.5 clean, 51.8 -> 46.9 at 5 % noise
+PERSON_FIT_METHODS = ("pca", "pca-periodic", "pca-auto", "kcs")
 #: what ``--method auto`` lifts with: the lifter the benchmarks show best (README, "Which lifter"):
 #: Human3.6M S9/S11 PA-MPJPE 60.0 (supervised) vs 79.8 mm (RepNet), CMU simulated cameras 90.6 vs
 #: 93.1 mm, LSP label reprojection 0.17 vs 0.16 torso lengths (docs/bench_lsp.md)

@@ -155,3 +155,23 @@ def machine_line() -> str:
         sp = ""
     return (f"machine: {platform.machine()} {platform.processor() or ''}, {os.cpu_count()} cores, "
             f"Python {platform.python_version()}, numpy {np.__version__}{sp}").replace("  ", " ")
+
+
+def pick(ap, spec: str | None, known, what: str, *, exact: bool = True) -> list[str]:
+    """The comma list ``spec`` of a benchmark option checked against ``known`` (labels in their
+    order): ``exact`` names (conditions), else every label containing one of the substrings (rows);
+    ``None`` / empty = all.  An unknown name or a substring that matches nothing is a one-line
+    ``ap.error``."""
+    known = list(known)
+    keys = [k.strip() for k in (spec or "").split(",") if k.strip()]
+    if not keys:
+        return known
+    if exact:
+        for k in keys:
+            if k not in known:
+                ap.error(f"unknown {what} {k!r}; choose from {', '.join(known)}")
+        return keys
+    out = [lab for lab in known if any(k in lab for k in keys)]
+    if not out:
+        ap.error(f"--{what} {spec!r} matches no row; rows: {'; '.join(known)}")
+    return out

@@ -30,7 +30,7 @@ from ..methods import reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_
 from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from ..simulate import corrupt_keypoints, simulate_observations
 from ..skeleton import get_skeleton
-from .common import (cmu_jump_13_11, cmu_walk35, group_mean, h36m_test_sequences, machine_line, parallel_map,
+from .common import (cmu_jump_13_11, cmu_walk35, group_mean, h36m_test_sequences, machine_line, parallel_map, pick,
                      print_runtime, print_table)
 
 #: Thesis Table 4.2 (3D error = PA-MPJPE, mm).
@@ -102,16 +102,8 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--unseen", action="store_true", help="leave-one-subject-out instead (`monocap bench unseen`, its options)")
     ap.add_argument("--scaling", action="store_true", help="also time 100 / 1000 / 10000 frames")
     args = ap.parse_args(argv)
-    conds = [c.strip() for c in args.conditions.split(",") if c.strip()]
-    for c in conds:
-        if c not in CONDITIONS:
-            ap.error(f"unknown condition {c!r}; choose from {', '.join(CONDITIONS)}")
-    methods = list(METHODS)
-    if args.methods:
-        keys = [k.strip() for k in args.methods.split(",") if k.strip()]
-        methods = [lab for lab in METHODS if any(k in lab for k in keys)]
-        if not methods:
-            ap.error(f"--methods {args.methods!r} matches no row; rows: {'; '.join(METHODS)}")
+    conds = pick(ap, args.conditions, CONDITIONS, "condition")
+    methods = pick(ap, args.methods, METHODS, "methods", exact=False)
     cmd = "monocap bench kcs " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
     walks = cmu_walk35()
     jump = cmu_jump_13_11()

@@ -47,8 +47,8 @@ from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconst
 from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from ..simulate import simulate_observations
 from ..skeleton import convert, get_skeleton
-from .common import (cmu_jump_13_11, cmu_walk35, group_mean, machine_line, parallel_map, print_runtime, print_table,
-                     require_data)
+from .common import (cmu_jump_13_11, cmu_walk35, group_mean, machine_line, parallel_map, pick, print_runtime,
+                     print_table, require_data)
 
 #: Thesis Table 4.2 (3D error = PA-MPJPE, mm), row "4.1".
 THESIS_41 = {"walk35": 11.22, "jump": 45.49}
@@ -341,10 +341,7 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--table41", action="store_true", help="also thesis Table 4.1 (e of Eq. 4.26, cm: walk, run, "
                     "jump; periodic / beta=0 / best beta / all-motions basis), --paths paths")
     args = ap.parse_args(argv)
-    conds = [c.strip() for c in args.conditions.split(",") if c.strip()]
-    for c in conds:
-        if c not in CONDITIONS:
-            ap.error(f"unknown condition {c!r}; choose from {', '.join(CONDITIONS)}")
+    conds = pick(ap, args.conditions, CONDITIONS, "condition")
     cmd = "monocap bench pca " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
     sk = get_skeleton("h36m17")
     walks = cmu_walk35()

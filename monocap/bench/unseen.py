@@ -40,7 +40,7 @@ from ..methods import (reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean
 from ..refine import fit_person
 from ..simulate import simulate_observations
 from ..skeleton import get_skeleton
-from .common import machine_line, parallel_map, print_table, require_data
+from .common import machine_line, parallel_map, pick, print_table, require_data
 
 #: Thesis Table 4.2, walk35 (in-subject: bases from subject 35's other walks).
 THESIS_WALK35 = {"4.1": 11.22, "KCS": 18.94}
@@ -125,16 +125,8 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="1 path, clean only, at most 2 walks per subject")
     ap.add_argument("--workers", type=count, default=None, help="processes (default: all cores)")
     args = ap.parse_args(argv)
-    conds = [c.strip() for c in args.conditions.split(",") if c.strip()]
-    for c in conds:
-        if c not in CONDITIONS:
-            ap.error(f"unknown condition {c!r}; choose from {', '.join(CONDITIONS)}")
-    rows = list(ROWS)
-    if args.rows:
-        keys = [k.strip() for k in args.rows.split(",") if k.strip()]
-        rows = [r for r in ROWS if any(k in r for k in keys)]
-        if not rows:
-            ap.error(f"--rows {args.rows!r} matches no row; rows: {'; '.join(ROWS)}")
+    conds = pick(ap, args.conditions, CONDITIONS, "condition")
+    rows = pick(ap, args.rows, ROWS, "rows", exact=False)
     paths, nwalk = args.paths, args.walks
     if args.quick:
         paths, conds, nwalk = 1, ["clean"], min(nwalk or 2, 2)

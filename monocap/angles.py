@@ -41,18 +41,13 @@ Non-finite input frames give NaN.
 """
 from __future__ import annotations
 
-import csv
-import io
-import os
-from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError
-from .io.atomic import atomic_write
 from .skeleton import Skeleton, get_skeleton
 
-__all__ = ["ANGLE_NAMES", "SIDEWAYS_LIMIT_DEG", "joint_angles", "write_angles_csv"]
+__all__ = ["ANGLE_NAMES", "SIDEWAYS_LIMIT_DEG", "joint_angles"]
 
 #: the angles :func:`joint_angles` returns, in this order (the CSV's columns, with ``_deg``)
 ANGLE_NAMES = ("knee_flexion_left", "knee_flexion_right", "hip_flexion_left", "hip_flexion_right",
@@ -136,28 +131,3 @@ def joint_angles(poses: np.ndarray, skeleton: Skeleton | str = "h36m17") -> dict
         out["trunk_lean_forward"] = np.degrees(np.arctan2(_dot(trunk, fh), _dot(trunk, v)))
         out["trunk_lean_sideways"] = np.degrees(np.arcsin(np.clip(_dot(_unit(trunk), -lh), -1.0, 1.0)))
     return {n: out[n] for n in ANGLE_NAMES}
-
-
-def write_angles_csv(path: str | os.PathLike, angles: dict[str, np.ndarray], fps: float, status=None,
-                     decimals: int = 2) -> Path:
-    """Write ``angles`` (:func:`joint_angles` of T frames) as CSV, atomically.
-
-    Columns ``frame, time_s, status, <angle>_deg ...`` (:data:`ANGLE_NAMES`); frame from 0 at
-    ``time_s = frame / fps``; NaN angles are empty cells.  ``status``: T strings (e.g. ``ok``, why a
-    frame was not lifted), written so that no spreadsheet evaluates them; default ``ok``.
-    """
-    from .export import csv_text
-    A = np.stack([np.asarray(angles[n], dtype=np.float64) for n in ANGLE_NAMES], -1)
-    if A.ndim != 2:
-        raise InputError(f"write_angles_csv: angles must be one value per frame, got shape {A.shape[:-1]}")
-    T = len(A)
-    status = ["ok"] * T if status is None else [str(s) for s in status]
-    if len(status) != T:
-        raise InputError(f"write_angles_csv: {T} frames of angles but {len(status)} statuses")
-    cells = np.where(np.isfinite(A), np.char.mod(f"%.{decimals}f", np.nan_to_num(A)), "")
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["frame", "time_s", "status"] + [f"{n}_deg" for n in ANGLE_NAMES])
-    for t in range(T):
-        w.writerow([t, f"{t / fps:.6f}", csv_text(status[t]), *cells[t]])
-    return atomic_write(Path(path), lambda fh: fh.write(buf.getvalue()), text=True)

@@ -16,6 +16,8 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -23,7 +25,7 @@ from .errors import InputError
 from .io.atomic import atomic_write
 
 __all__ = ["interpolate_frames", "root_trajectory", "write_json", "write_csv", "csv_text", "LIFT_FORMATS",
-           "DEFAULT_FORMATS", "parse_formats", "write_lift_outputs"]
+           "DEFAULT_FORMATS", "parse_formats", "write_lift_outputs", "write_angles_csv"]
 
 #: the names ``monocap lift --formats`` takes, in the order the files are written
 LIFT_FORMATS = ("npz", "json", "csv", "bvh", "html", "video", "trc", "c3d", "angles")
@@ -181,7 +183,7 @@ def write_lift_outputs(out, stem: str, formats, *, res, world, poses_3d, npz_ext
             from .io.c3d import write_c3d
             files["c3d"] = write_c3d(out / f"{stem}.c3d", floor, sk.joints, fps)
     if "angles" in formats:
-        from .angles import joint_angles, write_angles_csv
+        from .angles import joint_angles
         P = np.array(world, dtype=np.float64)
         P[~lifted] = np.nan
         files["angles"] = write_angles_csv(out / f"{stem}_angles.csv", joint_angles(P, sk), fps, status)
@@ -191,3 +193,28 @@ def write_lift_outputs(out, stem: str, formats, *, res, world, poses_3d, npz_ext
                                        frame_names=[f"{n}: {s}" for n, s in zip(names, status_out)] if photos
                                        else status_out)
     return files, notes, fit
+
+
+def write_angles_csv(path: str | os.PathLike, angles: dict[str, np.ndarray], fps: float, status=None,
+                     decimals: int = 2) -> Path:
+    """Write ``angles`` (:func:`monocap.angles.joint_angles` of T frames) as CSV, atomically.
+
+    Columns ``frame, time_s, status, <angle>_deg ...`` (:data:`ANGLE_NAMES`); frame from 0 at
+    ``time_s = frame / fps``; NaN angles are empty cells.  ``status``: T strings (e.g. ``ok``, why a
+    frame was not lifted), written so that no spreadsheet evaluates them; default ``ok``.
+    """
+    from .angles import ANGLE_NAMES
+    A = np.stack([np.asarray(angles[n], dtype=np.float64) for n in ANGLE_NAMES], -1)
+    if A.ndim != 2:
+        raise InputError(f"write_angles_csv: angles must be one value per frame, got shape {A.shape[:-1]}")
+    T = len(A)
+    status = ["ok"] * T if status is None else [str(s) for s in status]
+    if len(status) != T:
+        raise InputError(f"write_angles_csv: {T} frames of angles but {len(status)} statuses")
+    cells = np.where(np.isfinite(A), np.char.mod(f"%.{decimals}f", np.nan_to_num(A)), "")
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["frame", "time_s", "status"] + [f"{n}_deg" for n in ANGLE_NAMES])
+    for t in range(T):
+        w.writerow([t, f"{t / fps:.6f}", csv_text(status[t]), *cells[t]])
+    return atomic_write(Path(path), lambda fh: fh.write(buf.getvalue()), text=True)

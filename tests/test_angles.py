@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from monocap.angles import ANGLE_NAMES, joint_angles, write_angles_csv
+from monocap.angles import ANGLE_NAMES, joint_angles
+from monocap.export import write_angles_csv
 from monocap.errors import InputError
 from monocap.skeleton import get_skeleton
 

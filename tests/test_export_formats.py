@@ -57,7 +57,7 @@ def test_unknown_format_is_one_line_and_writes_nothing(tmp_path, capsys):
 def test_only_the_asked_files_and_the_report_lists_them(tmp_path, capsys):
     op = _walk(tmp_path)
     out = tmp_path / "out"
-    assert main(["lift", str(op), "-o", str(out), "--formats", "angles,trc", *KCS]) == 0
+    assert main(["lift", str(op), "-o", str(out), "--formats", "angles,trc", "--method", "kcs"]) == 0   # no -q
     assert sorted(p.name for p in out.iterdir()) == ["op.trc", "op_angles.csv", "report.json"]
     rep = json.loads((out / "report.json").read_text())
     assert rep["formats"] == ["trc", "angles"] and set(rep["outputs"]) == {"trc", "angles"}

@@ -153,7 +153,9 @@ def test_real_sigint_in_a_subprocess(workdir):
     import sys
     import time
     P, sk = demo_walk()
-    W = np.tile(P[..., :2], (60, 1, 1))            # 5400 frames: KCS takes several seconds
+    # 27,000 frames: KCS takes well over the 4 s below even on an idle core (5,400 frames once finished
+    # in under 4 s, and the test raced the work it meant to interrupt)
+    W = np.tile(P[..., :2], (300, 1, 1))
     save_monocap_npz(workdir / "long.npz", keypoints_2d=W, skeleton=sk, fps=30.0)
     before = snapshot(workdir)
     proc = subprocess.Popen([sys.executable, "-m", "monocap.cli", "reconstruct", "long.npz", "-o", "o.npz",

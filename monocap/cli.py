@@ -391,7 +391,7 @@ def cmd_lift(args) -> int:
 
 
 def _cmd_batch(args) -> int:
-    from .batch import cmd_batch
+    from .batch_cli import cmd_batch
     return cmd_batch(args)
 
 
@@ -503,7 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
                                             ".npz of 2D keypoints")
     p.add_argument("-o", "--output", required=True, help="output folder (created; files in it are replaced atomically)")
     add_lift_options(p)
-    from .batch import add_batch_parser
+    from .batch_cli import add_batch_parser
     add_batch_parser(sub)
 
     from .repnet.cli import add_train_parser

@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from monocap.batch_cli import make_engine  # noqa: E402
 from monocap.batch import (LEDGER_NAME, Ledger, LocalEngine, _clean_leftovers, assign_stems, discover_items,
-                           is_complete, make_engine, process_item, run_batch)
+                           is_complete, process_item, run_batch)
 from monocap.cli import main
 from monocap.data import demo_walk
 from monocap.errors import InputError

@@ -119,7 +119,7 @@ class _Timed:
 
 
 def _engine(name: str, workers: int):
-    from ..batch import make_engine
+    from ..batch_cli import make_engine
     return make_engine(name, workers=workers)
 
 

@@ -41,7 +41,7 @@ from ..methods.base import InputError
 from ..metrics import mpjpe, pa_mpjpe
 from ..skeleton import Skeleton
 from .data import check_train_subjects, h36m_split, normalise_2d, rotate_2d, upright_rotation
-from .lift import Lifter
+from .lifter import Lifter
 from .store import _atomic_save, _load_tensors, _opt_state, _opt_tensors, read_header
 from .train import RunOptions
 
@@ -261,7 +261,7 @@ class SupervisedLifter(Lifter):
 
     :meth:`lift` returns poses already in the camera frame, so its cameras ``K`` are
     ``a [I_2 | 0]`` with ``a`` the least-squares scale from the output's x, y to the normalised
-    2D input: :meth:`~monocap.repnet.lift.Lifter.poses_camera_frame` is then the identity.
+    2D input: :meth:`~monocap.repnet.lifter.Lifter.poses_camera_frame` is then the identity.
     """
 
     def __init__(self, net: SupervisedNet, header: dict, path: str):

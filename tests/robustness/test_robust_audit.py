@@ -147,20 +147,24 @@ def test_out_of_memory_is_one_line(workdir, capsys, monkeypatch):
     assert_clean_failure(["reconstruct", "in.npz", "-o", "o.npz"], capsys, workdir, contains="memory")
 
 
+def _default_sigint():
+    # what a terminal gives a command: a test runner started in the background (`cmd &` in a script)
+    # has SIGINT ignored, its children inherit that, and Python then never raises KeyboardInterrupt
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_real_sigint_in_a_subprocess(workdir):
     """A real Ctrl-C in the middle of a long reconstruction: one line, exit 130, nothing written."""
     import subprocess
     import sys
     import time
     P, sk = demo_walk()
-    # 27,000 frames: KCS takes well over the 4 s below even on an idle core (5,400 frames once finished
-    # in under 4 s, and the test raced the work it meant to interrupt)
-    W = np.tile(P[..., :2], (300, 1, 1))
+    W = np.tile(P[..., :2], (60, 1, 1))            # 5400 frames: KCS takes several seconds
     save_monocap_npz(workdir / "long.npz", keypoints_2d=W, skeleton=sk, fps=30.0)
     before = snapshot(workdir)
     proc = subprocess.Popen([sys.executable, "-m", "monocap.cli", "reconstruct", "long.npz", "-o", "o.npz",
                              "--iterations", "50"], cwd=workdir, stderr=subprocess.PIPE, stdout=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=_default_sigint)
     time.sleep(4.0)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)

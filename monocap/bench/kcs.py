@@ -101,10 +101,14 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=count, default=None, help="processes (default: all cores)")
     ap.add_argument("--unseen", action="store_true", help="leave-one-subject-out instead (`monocap bench unseen`, its options)")
     ap.add_argument("--scaling", action="store_true", help="also time 100 / 1000 / 10000 frames")
+    ap.add_argument("--h36m-sh", action="store_true", help="only the Human3.6M S9/S11 Stacked-Hourglass detections "
+                    "of the four Table 4.2 actions (real detector 2D), beside the mean-pose-depth baseline")
     args = ap.parse_args(argv)
     conds = pick(ap, args.conditions, CONDITIONS, "condition")
     methods = pick(ap, args.methods, METHODS, "methods", exact=False)
     cmd = "monocap bench kcs " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
+    if args.h36m_sh:
+        return h36m_detections(cmd, args.workers, quick=args.quick)
     walks = cmu_walk35()
     jump = cmu_jump_13_11()
     h36m = [] if args.no_h36m else h36m_test_sequences()
@@ -159,3 +163,55 @@ def scaling(frames=(100, 1000, 10000), seed: int = 0) -> None:
         rows.append([T, dt, T / dt, r.diagnostics["iterations"], float(pa_mpjpe(r.poses_3d, seq).mean())])
     print_table(f"KCS runtime vs frames (17 joints, seed {seed})", ["frames", "seconds", "frames per s",
                                                                     "iterations", "PA-MPJPE mm"], rows)
+
+
+#: rows of :func:`h36m_detections`: (label, method, person fit after it)
+SH_ROWS = (("KCS (monocap)", "kcs", False), ("KCS + person fit (lift default)", "kcs", True),
+           ("baseline: mean-pose depth, fitted x/y", "mean-depth", False),
+           ("baseline: mean pose aligned", "mean-pose", False))
+
+
+def _sh_task(item):
+    from ..methods import METHODS
+    from ..refine import fit_person
+    name, group, W, m, G = item
+    sk = get_skeleton("h36m17")
+    ej = np.array([j for j, n in enumerate(sk.joints) if n != "Spine"])    # the SH joints (no Spine)
+    out, done = {"name": name, "group": group, "frames": len(W), "cond": "sh"}, {}
+    for label, method, fit in SH_ROWS:
+        t0 = time.perf_counter()
+        r = done.get(method) or METHODS[method](W, sk, m)
+        done[method] = r
+        if fit:
+            r = fit_person(W, sk, r, m)
+        out[label] = (float(pa_mpjpe(r.poses_3d[:, ej], G[:, ej]).mean()), time.perf_counter() - t0)
+    return out
+
+
+def h36m_detections(cmd: str, workers, quick: bool = False) -> int:
+    """KCS on the Human3.6M S9/S11 Stacked-Hourglass detections (mpii16 -> h36m17, Spine never seen and
+    filled from the prior, not scored) of the four Table 4.2 actions, 4 cameras, against the ground
+    truth on the 16 SH joints; PA-MPJPE mm, mean over sequences and cameras per action."""
+    from ..repnet.data import h36m_split
+    from .common import H36M_TABLE_ACTIONS, require_data
+    actions = dict(list(H36M_TABLE_ACTIONS.items())[:1]) if quick else H36M_TABLE_ACTIONS
+    sp = h36m_split(require_data("h36m"), ["S9"] if quick else ["S9", "S11"], list(actions.values()))
+    group_of = {v: f"h36m {k}" for k, v in actions.items()}
+    items = [(f"{s}/{a}/cam{c}", group_of[a.split(" ")[0]], W.astype(np.float64), mk.astype(np.float64),
+              G.astype(np.float64)) for (s, a, c), W, mk, G in zip(sp.names, sp.sh_2d, sp.sh_mask, sp.poses_cam)]
+    print(f"# monocap bench kcs --h36m-sh\n\ncommand: `{cmd.strip()}`  \nseeds: none (real detections, "
+          f"4 cameras)  \n{machine_line()}\n")
+    t0 = time.perf_counter()
+    results = parallel_map(_sh_task, items, workers, progress="kcs h36m-sh")
+    wall = time.perf_counter() - t0
+    cols = [f"h36m {k}" for k in actions]
+    rows = []
+    for label, _, _ in SH_ROWS:
+        row = [label] + [group_mean(results, label, "sh", c) for c in cols]
+        rows.append(row + [float(np.mean(row[1:]))])
+    base = rows[2]
+    rows.append(["KCS + person fit / mean-pose depth"] + [a / b for a, b in zip(rows[1][1:], base[1:])])
+    print_table(f"PA-MPJPE (mm), Human3.6M S9/S11 Stacked-Hourglass detections ({len(items)} sequence-camera pairs, "
+                f"16 joints)", ["method"] + cols + ["mean"], rows)
+    print_runtime(results, [r[0] for r in SH_ROWS], wall)
+    return 0

@@ -21,7 +21,8 @@ __all__ = ["reconstruct_mean_pose", "reconstruct_mean_depth"]
 
 
 def _start(keypoints_2d, skeleton, confidence, initial_pose):
-    W, m = check_observations(keypoints_2d, skeleton, confidence)
+    # a joint never observed keeps the mean pose's position, like any missing one
+    W, m = check_observations(keypoints_2d, skeleton, confidence, allow_unobserved=True)
     X0 = skeleton.rest_pose if initial_pose is None else np.asarray(initial_pose, dtype=np.float64)
     if X0 is None:
         raise InputError(f"skeleton {skeleton.name!r} has no rest pose; pass initial_pose")

@@ -110,6 +110,10 @@ class BlazePoseDetector:
             self._pose = mp_pose.Pose(static_image_mode=not tracking, model_complexity=1, smooth_landmarks=tracking,
                                       enable_segmentation=False, min_detection_confidence=min_detection_confidence,
                                       min_tracking_confidence=min_tracking_confidence)
+            # the graph opens its calculators (which print, e.g. TFLite's XNNPACK line) on its own threads
+            # after start-up: one blank frame inside the capture waits until all of them are open (a fresh
+            # clone once showed that line with -q); no person in it, so no tracking state is left behind
+            self._pose.process(np.zeros((64, 64, 3), np.uint8))
         self.tracking = tracking
         self.last_world = np.full((33, 3), np.nan)
         self._started = False           # the graph's calculators start (and print) on the first image

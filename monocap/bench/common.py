@@ -52,6 +52,16 @@ def cmu_walk35() -> list[Sequence3D]:
     return out
 
 
+def subject_walks() -> dict[str, dict[str, np.ndarray]]:
+    """``{subject: {trial: (T, 17, 3)}}`` of every walk in cmu/bvh, 30 Hz, h36m17, metres, Y up."""
+    from ..io.bvh import read_bvh
+    d = require_data("cmu/bvh")
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for f in sorted(d.glob("*_*.bvh")):
+        out.setdefault(f.stem.split("_")[0], {})[f.stem] = read_bvh(f).resample(30.0).convert("h36m17").poses_3d
+    return out
+
+
 def cmu_jump_13_11() -> list[Sequence3D]:
     """CMU 13_11 (forward jump) = cmu/positions/train/jumping/jumping_1.npz, 30 Hz, h36m17."""
     f = require_data("cmu/positions/train/jumping/jumping_1.npz")

@@ -48,7 +48,7 @@ from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from ..simulate import simulate_observations
 from ..skeleton import convert, get_skeleton
 from .common import (cmu_jump_13_11, cmu_walk35, group_mean, machine_line, parallel_map, pick, print_runtime,
-                     print_table, require_data)
+                     print_table, require_data, subject_walks)
 
 #: Thesis Table 4.2 (3D error = PA-MPJPE, mm), row "4.1".
 THESIS_41 = {"walk35": 11.22, "jump": 45.49}
@@ -79,9 +79,8 @@ def _other_jumps() -> list[np.ndarray]:
 
 
 def _other_walks_all() -> dict[str, np.ndarray]:
-    from ..io.bvh import read_bvh
-    d = require_data("cmu/bvh")
-    return {f.stem: read_bvh(f).resample(30.0).convert("h36m17").poses_3d for f in sorted(d.glob("*.bvh"))}
+    """Every walk of cmu/bvh, all subjects, by trial name (30 Hz, h36m17)."""
+    return {n: P for d in subject_walks().values() for n, P in d.items()}
 
 
 def _task(item):

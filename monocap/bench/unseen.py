@@ -40,7 +40,7 @@ from ..methods import (reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean
 from ..refine import fit_person
 from ..simulate import simulate_observations
 from ..skeleton import get_skeleton
-from .common import machine_line, parallel_map, pick, print_table, require_data
+from .common import machine_line, parallel_map, pick, print_table, subject_walks
 
 #: Thesis Table 4.2, walk35 (in-subject: bases from subject 35's other walks).
 THESIS_WALK35 = {"4.1": 11.22, "KCS": 18.94}
@@ -51,16 +51,6 @@ CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(n
 ROWS = ("4.1 non-periodic k=6 (thesis, shipped)", "4.1 periodic k=6 (thesis, shipped)",
         "4.1 non-periodic k=10", "4.1 non-periodic k=6 + person fit", "4.1 non-periodic k=10 + person fit",
         "KCS", "KCS + person fit", "baseline: mean pose aligned", "baseline: mean-pose depth, fitted x/y")
-
-
-def subject_walks() -> dict[str, dict[str, np.ndarray]]:
-    """``{subject: {trial: (T, 17, 3)}}`` of every walk in cmu/bvh, 30 Hz, h36m17, metres, Y up."""
-    from ..io.bvh import read_bvh
-    d = require_data("cmu/bvh")
-    out: dict[str, dict[str, np.ndarray]] = defaultdict(dict)
-    for f in sorted(d.glob("*_*.bvh")):
-        out[f.stem.split("_")[0]][f.stem] = read_bvh(f).resample(30.0).convert("h36m17").poses_3d
-    return dict(out)
 
 
 def loso_basis(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 10):

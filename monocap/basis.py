@@ -30,7 +30,7 @@ import numpy as np
 
 from .geometry import rotation_y
 from .io.atomic import atomic_write
-from .methods.base import InputError
+from .errors import InputError
 from .skeleton import Skeleton
 
 __all__ = ["PoseBasis", "fit_basis", "save_basis", "load_basis", "canonical_poses", "SHIPPED_BASES",

@@ -43,7 +43,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import basis as _basis
-from .methods.base import InputError, Reconstruction, check_observations
+from .errors import InputError
+from .methods.base import Reconstruction, check_observations
 from .methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from .skeleton import Skeleton
 

@@ -237,7 +237,7 @@ def cmd_skeletons(args) -> int:
 def _load_training_poses(path: Path, skeleton, fps: float) -> np.ndarray:
     """3D poses ``(T, J, 3)`` on ``skeleton`` from a BVH file or a monocap npz with poses_3d."""
     from .io.npz import load_monocap_npz
-    from .methods.base import InputError
+    from .errors import InputError
     from .skeleton import convert
     suffix = path.suffix.lower()
     if suffix == ".bvh":

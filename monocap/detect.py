@@ -22,7 +22,7 @@ import numpy as np
 
 from .console import native_stderr_to_log
 from .io.keypoints import BLAZEPOSE33_NAMES, to_coco17
-from .methods.base import InputError
+from .errors import InputError
 
 __all__ = ["BlazePoseDetector", "blazepose_to_coco17", "blazepose_world_to_h36m17", "detector_available",
            "missing_mediapipe_message"]

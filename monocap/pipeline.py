@@ -47,7 +47,8 @@ import numpy as np
 
 from .export import interpolate_frames
 from .io.keypoints import Keypoints2D
-from .methods.base import InputError, Reconstruction
+from .errors import InputError
+from .methods.base import Reconstruction
 from .skeleton import convert, get_skeleton
 
 __all__ = ["LiftResult", "detect_frames", "lift_keypoints", "run_lift", "read_input_keypoints"]

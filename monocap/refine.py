@@ -38,7 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import camera_rotation, camera_scale
-from .methods.base import InputError, Reconstruction, check_observations, single_blas_thread
+from .errors import InputError
+from .methods.base import Reconstruction, check_observations, single_blas_thread
 from .skeleton import Skeleton
 
 __all__ = ["RefineConfig", "PERSON_FIT", "fit_person", "person_fit_config", "refine_sequence", "mirror_viterbi"]

@@ -11,7 +11,7 @@ from monocap.basis import (SHIPPED_BASES, PoseBasis, canonical_poses, check_basi
                            save_basis)
 from monocap.data import demo_walk
 from monocap.geometry import rotation_y
-from monocap.methods.base import InputError
+from monocap.errors import InputError
 from monocap.skeleton import Skeleton, get_skeleton
 
 

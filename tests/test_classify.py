@@ -13,7 +13,7 @@ from monocap.cli import main
 from monocap.data import demo_walk
 from monocap.io.npz import load_monocap_npz, save_monocap_npz
 from monocap.io.paths import shared_data_dir
-from monocap.methods.base import InputError
+from monocap.errors import InputError
 from monocap.metrics import pa_mpjpe
 from monocap.simulate import simulate_observations
 

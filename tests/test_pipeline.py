@@ -271,7 +271,7 @@ def test_lift_where_nobody_is_seen_writes_nothing(tmp_path, capsys):
     assert main(["lift", str(tmp_path / "empty"), "-o", str(tmp_path / "out"), "-q"]) == 2
     assert "no frame with a person" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()                             # the folder it made is gone again
-    from monocap.methods.base import InputError
+    from monocap.errors import InputError
     from monocap.pipeline import run_lift
     with pytest.raises(InputError, match="no frame with a person"):
         run_lift(tmp_path / "empty", tmp_path / "new" / "out", progress=False)
@@ -310,7 +310,7 @@ def _fake_video(monkeypatch, tmp_path, person_in):
 
 
 def test_detection_with_nobody_leaves_no_2d_file(tmp_path, monkeypatch):
-    from monocap.methods.base import InputError
+    from monocap.errors import InputError
     from monocap.pipeline import run_lift
     clip = _fake_video(monkeypatch, tmp_path, person_in=())
     with pytest.raises(InputError, match="no frame with a person"):
@@ -320,7 +320,7 @@ def test_detection_with_nobody_leaves_no_2d_file(tmp_path, monkeypatch):
 
 def test_detected_2d_survives_a_failed_lift(tmp_path, monkeypatch):
     import monocap.pipeline as pipeline
-    from monocap.methods.base import InputError
+    from monocap.errors import InputError
     clip = _fake_video(monkeypatch, tmp_path, person_in=(1,))
 
     def fail(*a, **k):

@@ -121,7 +121,7 @@ def test_track_options(tmp_path, capsys):
 
 def test_a_person_that_cannot_be_lifted_does_not_stop_the_others(tmp_path, monkeypatch):
     import monocap.pipeline as pipeline
-    from monocap.methods.base import InputError
+    from monocap.errors import InputError
     _two_people(tmp_path / "two.json", T=20)
     real = pipeline.lift_keypoints
 

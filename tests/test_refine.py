@@ -41,7 +41,7 @@ def test_refine_rejects_mismatched_initial():
     P, sk = demo_walk()
     obs = simulate_observations(P[:10], sk, seed=0)
     bad = Reconstruction(P[:5], np.tile(np.eye(2, 3), (5, 1, 1)), np.zeros((5, 2)), sk)
-    from monocap.methods import InputError
+    from monocap.errors import InputError
     with pytest.raises(InputError, match="initial reconstruction"):
         refine_sequence(obs.keypoints_2d, sk, bad, obs.confidence, RefineConfig(iterations=5))
 

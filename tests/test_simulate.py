@@ -6,7 +6,8 @@ import pytest
 
 from monocap.camera import camera_scale, weak_perspective_project
 from monocap.geometry import rotation_y
-from monocap.methods.base import InputError, check_observations
+from monocap.errors import InputError
+from monocap.methods.base import check_observations
 from monocap.simulate import (
     arm_joint_names,
     camera_path,

@@ -8,7 +8,7 @@ torch = pytest.importorskip("torch")
 
 from monocap.data import demo_walk
 from monocap.io.paths import shared_data_dir
-from monocap.methods import InputError
+from monocap.errors import InputError
 from monocap.metrics import mpjpe, pa_mpjpe
 from monocap.repnet.data import normalise_2d
 from monocap.repnet.lift import default_model_path, load_lifter

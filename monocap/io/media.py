@@ -14,7 +14,7 @@ from typing import Iterator
 
 import numpy as np
 
-from ..methods.base import InputError
+from ..errors import InputError
 
 __all__ = ["Frame", "FrameSource", "open_frames", "IMAGE_EXTENSIONS", "VIDEO_EXTENSIONS", "require_cv2"]
 

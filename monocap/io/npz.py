@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from ..methods.base import InputError
+from ..errors import InputError
 from ..skeleton import (
     Skeleton,
     builtin_mismatch,

@@ -32,7 +32,7 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 
 from ..camera import perspective_project, world_to_camera
-from ..methods.base import InputError
+from ..errors import InputError
 
 __all__ = [
     "H36MCamera",

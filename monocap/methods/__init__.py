@@ -1,6 +1,7 @@
 """Reconstruction methods.  Each takes ``(keypoints_2d, skeleton, confidence=None, **options)`` and
 returns a :class:`~monocap.methods.base.Reconstruction`; :data:`METHODS` maps CLI names to them."""
-from .base import InputError, Reconstruction, check_observations
+from ..errors import InputError
+from .base import Reconstruction, check_observations
 from .baselines import reconstruct_mean_depth, reconstruct_mean_pose
 from .kcs import reconstruct_kcs
 from .nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai

@@ -14,7 +14,8 @@ import numpy as np
 
 from ..camera import camera_rotation, camera_scale
 from ..skeleton import Skeleton
-from .base import InputError, Reconstruction, check_observations
+from ..errors import InputError
+from .base import Reconstruction, check_observations
 from .kcs import initial_cameras
 
 __all__ = ["reconstruct_mean_pose", "reconstruct_mean_depth"]

@@ -38,7 +38,8 @@ import numpy as np
 
 from ..camera import camera_rotation, camera_scale, estimate_weak_perspective, weak_perspective_project
 from ..skeleton import Skeleton
-from .base import InputError, Reconstruction, check_observations, single_blas_thread, unobserved_joints
+from ..errors import InputError
+from .base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
 
 __all__ = ["reconstruct_kcs", "initial_cameras"]
 

@@ -79,7 +79,8 @@ from ..camera import camera_scale, estimate_weak_perspective, weak_perspective_p
 from ..geometry import orthonormalize_rows
 from ..metrics import pa_mpjpe
 from ..skeleton import Skeleton, bone_lengths
-from .base import InputError, Reconstruction, check_observations, single_blas_thread
+from ..errors import InputError
+from .base import Reconstruction, check_observations, single_blas_thread
 from .kcs import _svt
 
 __all__ = ["dct_basis", "reconstruct_akhter_dct", "reconstruct_bregler", "reconstruct_dai"]

@@ -44,7 +44,8 @@ import numpy as np
 from .. import basis as _basis   # module import: monocap.basis imports monocap.methods.base
 from ..camera import camera_scale, estimate_weak_perspective, weak_perspective_project
 from ..skeleton import Skeleton
-from .base import InputError, Reconstruction, check_observations, single_blas_thread, unobserved_joints
+from ..errors import InputError
+from .base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
 
 __all__ = ["reconstruct_pca", "reconstruct_pca_periodic", "periodic_init", "periodic_coefficients"]
 

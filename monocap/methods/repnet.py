@@ -13,7 +13,8 @@ import time
 import numpy as np
 
 from ..skeleton import Skeleton, convert
-from .base import InputError, Reconstruction, check_observations
+from ..errors import InputError
+from .base import Reconstruction, check_observations
 
 __all__ = ["reconstruct_repnet", "reconstruct_supervised"]
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cliargs import check_output, count, fraction, non_negative, non_negative_count, number, positive
-from ..methods.base import InputError
+from ..errors import InputError
 
 __all__ = ["add_train_parser", "cmd_train"]
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..geometry import procrustes_align
-from ..methods.base import InputError
+from ..errors import InputError
 from ..skeleton import Skeleton, convert
 
 __all__ = ["ALIGN_JOINTS", "H36MSplit", "align_to_template", "check_train_subjects", "h36m_split", "normalise_2d",

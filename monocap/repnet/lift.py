@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..methods.base import InputError
+from ..errors import InputError
 from .data import rotate_2d, upright_rotation
 from .lifter import Lifter
 from .store import FORMAT, load_model, read_header

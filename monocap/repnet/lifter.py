@@ -6,7 +6,7 @@ import numpy as np
 import torch
 
 from ..camera import camera_rotation
-from ..methods.base import InputError
+from ..errors import InputError
 from ..skeleton import Skeleton, skeleton_from_json
 from .data import normalise_2d
 

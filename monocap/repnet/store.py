@@ -18,7 +18,7 @@ from pathlib import Path
 
 import torch
 
-from ..methods.base import InputError
+from ..errors import InputError
 from .model import Critic, PoseCameraNet, RepNetConfig
 
 __all__ = ["FORMAT", "save_model", "load_model", "save_checkpoint", "load_checkpoint", "read_header"]

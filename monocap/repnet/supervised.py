@@ -37,7 +37,7 @@ import torch
 from torch import nn
 
 from ..cliargs import OneLineParser, check_output, count, fraction, non_negative, non_negative_count, number, positive
-from ..methods.base import InputError
+from ..errors import InputError
 from ..metrics import mpjpe, pa_mpjpe
 from ..skeleton import Skeleton
 from .data import check_train_subjects, h36m_split, normalise_2d, rotate_2d, upright_rotation

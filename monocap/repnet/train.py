@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from ..metrics import pa_mpjpe, symmetry_error
-from ..methods.base import InputError
+from ..errors import InputError
 from ..skeleton import Skeleton
 from .model import Critic, PoseCameraNet, RepNetConfig, camera_loss, reprojection_loss
 from .store import load_checkpoint, save_checkpoint, save_model

@@ -7,7 +7,7 @@ import pytest
 
 from monocap.io.keypoints import (read_coco_results, read_keypoint_file, read_openpose, write_coco_results,
                                   write_openpose)
-from monocap.methods.base import InputError
+from monocap.errors import InputError
 from monocap.skeleton import convert
 
 

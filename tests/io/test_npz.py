@@ -10,7 +10,7 @@ import pytest
 
 from monocap.io.atomic import atomic_write
 from monocap.io.npz import load_monocap_npz, save_monocap_npz
-from monocap.methods.base import InputError
+from monocap.errors import InputError
 from monocap.skeleton import Skeleton, get_skeleton
 
 

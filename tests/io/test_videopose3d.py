@@ -22,7 +22,7 @@ from monocap.io.videopose3d import (
     load_h36m_3d,
     load_h36m_cameras,
 )
-from monocap.methods.base import InputError
+from monocap.errors import InputError
 from monocap.skeleton import H36M32_TO_17, get_skeleton
 
 _DATA = shared_data_dir()

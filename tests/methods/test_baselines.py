@@ -9,7 +9,7 @@ import pytest
 from monocap.camera import camera_rotation
 from monocap.data import demo_walk
 from monocap.methods import METHODS
-from monocap.methods.base import InputError
+from monocap.errors import InputError
 from monocap.methods.baselines import reconstruct_mean_depth, reconstruct_mean_pose
 from monocap.metrics import pa_mpjpe
 from monocap.simulate import simulate_observations

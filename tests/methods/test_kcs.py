@@ -18,7 +18,7 @@ import pytest
 
 from monocap.geometry import rotation_x, rotation_y, rotation_z
 from monocap.data import demo_walk
-from monocap.methods.base import InputError
+from monocap.errors import InputError
 from monocap.methods.baselines import reconstruct_mean_depth, reconstruct_mean_pose
 from monocap.methods.kcs import reconstruct_kcs
 from monocap.metrics import bone_length_std, pa_mpjpe

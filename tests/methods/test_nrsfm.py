@@ -14,7 +14,7 @@ import pytest
 
 from monocap.data import demo_walk
 from monocap.methods import METHODS
-from monocap.methods.base import InputError
+from monocap.errors import InputError
 from monocap.methods.nrsfm import (
     _mirror_is_better,
     dct_basis,

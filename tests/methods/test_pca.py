@@ -16,7 +16,7 @@ import pytest
 from monocap.basis import fit_basis, load_basis
 from monocap.data import demo_walk
 from monocap.io.paths import shared_data_dir
-from monocap.methods.base import InputError
+from monocap.errors import InputError
 from monocap.methods.baselines import reconstruct_mean_depth
 from monocap.methods.pca import periodic_coefficients, periodic_init, reconstruct_pca, reconstruct_pca_periodic
 from monocap.metrics import bone_length_std, pa_mpjpe

@@ -274,7 +274,7 @@ def lift_options(args) -> dict:
             raise InputError(f"--model {args.model}: no such file")
         model = str(Path(args.model).resolve())
     if args.basis:
-        from .basis import SHIPPED_BASES
+        from .methods.pca.basis import SHIPPED_BASES
         if Path(args.basis).exists():
             basis = str(Path(args.basis).resolve())
         elif args.basis in SHIPPED_BASES:

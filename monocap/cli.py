@@ -263,7 +263,7 @@ def _load_training_poses(path: Path, skeleton, fps: float) -> np.ndarray:
 
 
 def cmd_basis(args) -> int:
-    from .basis import fit_basis, save_basis
+    from .methods.pca.basis import fit_basis, save_basis
     from .skeleton import get_skeleton
     skel = get_skeleton(args.skeleton)
     out = Path(args.output)
@@ -281,7 +281,7 @@ def cmd_basis(args) -> int:
 
 
 def cmd_classify(args) -> int:
-    from .classify import DEFAULT_THRESHOLD, classify_motion
+    from .methods.pca.classify import DEFAULT_THRESHOLD, classify_motion
     from .io.npz import load_monocap_npz
     inp = Path(args.input)
     out = Path(args.output) if args.output is not None else None
@@ -307,7 +307,7 @@ def cmd_classify(args) -> int:
         for s in segs:
             print(s)
     if args.output:
-        from .classify import reconstruct_pca_auto
+        from .methods.pca.classify import reconstruct_pca_auto
         from .io.npz import save_monocap_npz
         rec = reconstruct_pca_auto(d["keypoints_2d"], skel, d["confidence"], basis=args.basis,
                                    nonperiodic_basis=args.nonperiodic_basis, threshold=threshold,
@@ -479,7 +479,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "`monocap basis fit`")
     p.add_argument("--window", type=number(int, lo=2), default=10, help="frames per periodic reconstruction (default 10, thesis)")
     p.add_argument("--threshold", type=positive, help="2D error / person's 2D height above which a frame is "
-                   "non-periodic (default: calibrated on walks, see monocap/classify.py)")
+                   "non-periodic (default: calibrated on walks, see monocap/methods/pca/classify.py)")
     p.add_argument("--stride", type=count, help="frames between windows (default window // 2)")
     p.add_argument("--json", action="store_true", help="segments as one JSON line (end exclusive)")
     p.add_argument("-o", "--output", help="also reconstruct with automatic switching (periodic model on periodic "

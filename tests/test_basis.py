@@ -1,4 +1,4 @@
-"""Tests for monocap.basis: PCA pose bases (thesis Sec. 4.1.1 / 4.1.6.1), files, shipped bases."""
+"""Tests for monocap.methods.pca.basis: PCA pose bases (thesis Sec. 4.1.1 / 4.1.6.1), files, shipped bases."""
 from __future__ import annotations
 
 import os
@@ -7,7 +7,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from monocap.basis import (SHIPPED_BASES, PoseBasis, canonical_poses, check_basis_skeleton, fit_basis, load_basis,
+from monocap.methods.pca.basis import (SHIPPED_BASES, PoseBasis, canonical_poses, check_basis_skeleton, fit_basis, load_basis,
                            save_basis)
 from monocap.data import demo_walk
 from monocap.geometry import rotation_y
@@ -152,7 +152,7 @@ def test_canonical_heading_skips_zero_length_cmu_hip_joints():
     # CMU's LHipJoint/RHipJoint coincide with the root; the heading must come from LeftHip/RightHip.
     from importlib import resources
 
-    from monocap.basis import canonical_poses
+    from monocap.methods.pca.basis import canonical_poses
     from monocap.io.bvh import read_bvh
     with resources.as_file(resources.files("monocap.data").joinpath("cmu_35_01_head.bvh")) as p:
         mo = read_bvh(p)

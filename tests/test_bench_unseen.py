@@ -19,7 +19,7 @@ def test_the_basis_never_holds_the_test_subject_or_subject_35():
     assert not any(s.startswith(("08_", "35_")) for s in b.sources)
     assert len(b.sources) == sum(len(d) for t, d in walks.items() if t not in ("08", "35"))
     # PCA components are nested: the first 6 of the k = 10 basis span the k = 6 basis
-    from monocap.basis import fit_basis
+    from monocap.methods.pca.basis import fit_basis
     from monocap.skeleton import get_skeleton
     b6 = fit_basis([P for t, d in walks.items() if t not in ("08", "35") for P in d.values()],
                    get_skeleton("h36m17"), 6)

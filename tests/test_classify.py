@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from monocap.bench.classify import splice
-from monocap.classify import (NON_PERIODIC, PERIODIC, Segment, classify_motion, reconstruct_pca_auto,
+from monocap.methods.pca.classify import (NON_PERIODIC, PERIODIC, Segment, classify_motion, reconstruct_pca_auto,
                               segments_from_curve)
 from monocap.cli import main
 from monocap.data import demo_walk

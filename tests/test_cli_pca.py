@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from monocap.basis import load_basis
+from monocap.methods.pca.basis import load_basis
 from monocap.cli import main
 from monocap.data import demo_walk
 from monocap.io.npz import load_monocap_npz, save_monocap_npz

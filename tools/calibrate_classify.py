@@ -1,11 +1,11 @@
-"""Calibrate the motion-classification threshold of monocap.classify (thesis Sec. 4.1.6.9) on walks.
+"""Calibrate the motion-classification threshold of monocap.methods.pca.classify (thesis Sec. 4.1.6.9) on walks.
 
 The thesis sets "a threshold for the 2D error" without giving a value.  This script computes the
-windowed periodic-model error curve (monocap.classify.periodic_error_curve, normalised by the
+windowed periodic-model error curve (monocap.methods.pca.classify.periodic_error_curve, normalised by the
 person's 2D height) on subject-35 BVH walks that are not in the test splice (35_01 and 35_02 are
 left out), each seen by camera paths with seeds 0..N-1, clean and with 5 % noise, and prints
 percentiles and the maximum of the per-frame values; the threshold is `--margin` (default 1.5)
-times that maximum, per noise level (the default of monocap.classify is the noise-free one).
+times that maximum, per noise level (the default of monocap.methods.pca.classify is the noise-free one).
 No non-walking data enters.
 
 Run:  OPENBLAS_NUM_THREADS=1 python tools/calibrate_classify.py [--basis walk] [--paths 3] [--margin 1.5]
@@ -17,7 +17,7 @@ import argparse
 import numpy as np
 
 from monocap.bench.common import cmu_walk35, parallel_map
-from monocap.classify import periodic_error_curve
+from monocap.methods.pca.classify import periodic_error_curve
 from monocap.simulate import simulate_observations
 from monocap.skeleton import get_skeleton
 
@@ -50,7 +50,7 @@ def main() -> None:
         worst = max(sel, key=lambda r: r[3].max())
         print(f"noise {noise:g} %: worst walk {worst[0]} seed {worst[1]}; threshold = {args.margin:g} x max = "
               f"{args.margin * worst[3].max():.4f}  ({len(walks)} walks x {args.paths} paths, basis {args.basis!r})")
-    print("monocap.classify.DEFAULT_THRESHOLD is the noise-0 value (noise-free 2D).")
+    print("monocap.methods.pca.classify.DEFAULT_THRESHOLD is the noise-0 value (noise-free 2D).")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Build the shipped pose bases monocap/data/basis_{walk,run,jump}.npz (thesis Sec. 4.1.6.1).
 
-PCA (monocap.basis.fit_basis, k = 6: the optimum of thesis Fig. 4.8 / Sec. 4.1.6.3) of h36m17
+PCA (monocap.methods.pca.basis.fit_basis, k = 6: the optimum of thesis Fig. 4.8 / Sec. 4.1.6.3) of h36m17
 poses at 30 Hz, each made root-relative and turned to the canonical heading (hip line on +X,
 Y up), from the CMU data in ../shared/data/cmu:
 
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from monocap.basis import fit_basis, save_basis
+from monocap.methods.pca.basis import fit_basis, save_basis
 from monocap.io.bvh import read_bvh
 from monocap.skeleton import convert, get_skeleton
 

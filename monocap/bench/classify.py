@@ -8,8 +8,8 @@ cmu/bvh/35_02.bvh; each piece is turned about the vertical so that its heading a
 matches the previous piece's at its last frames, and translated so its root starts where the
 previous one ended (:func:`splice`).  2D from ``simulate_observations(seed=s)``; classification
 with the shipped ``walk`` basis (no subject-35 trial, no jump in it) and the default threshold
-(calibrated on other subject-35 walks, :mod:`monocap.classify`).  Prints the detected segments,
-the true jump range, and the PA-MPJPE of :func:`~monocap.classify.reconstruct_pca_auto` against
+(calibrated on other subject-35 walks, :mod:`monocap.methods.pca.classify`).  Prints the detected segments,
+the true jump range, and the PA-MPJPE of :func:`~monocap.methods.pca.classify.reconstruct_pca_auto` against
 the periodic and non-periodic models on the whole splice.
 """
 from __future__ import annotations
@@ -21,7 +21,7 @@ import sys
 import numpy as np
 
 from ..cliargs import number, positive
-from ..basis import _hip_pair
+from ..methods.pca.basis import _hip_pair
 from ..geometry import rotation_y
 from ..skeleton import Skeleton
 
@@ -29,7 +29,7 @@ __all__ = ["splice", "cmu_splice", "run"]
 
 
 def _heading(P: np.ndarray, skeleton: Skeleton) -> float:
-    """Mean hip-line angle (rad, the convention of :func:`monocap.basis.canonical_poses`)."""
+    """Mean hip-line angle (rad, the convention of :func:`monocap.methods.pca.basis.canonical_poses`)."""
     l, r = _hip_pair(skeleton)
     hip = (P[:, l] - P[:, r]).mean(0)
     return float(np.arctan2(-hip[2], hip[0]))
@@ -79,7 +79,7 @@ def cmu_splice() -> tuple[np.ndarray, list[tuple[int, int]], list[str]]:
 
 
 def run(argv: list[str] | None = None) -> int:
-    from ..classify import DEFAULT_THRESHOLD, DEFAULT_WINDOW, reconstruct_pca_auto
+    from ..methods.pca.classify import DEFAULT_THRESHOLD, DEFAULT_WINDOW, reconstruct_pca_auto
     from ..metrics import pa_mpjpe
     from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
     from ..simulate import simulate_observations

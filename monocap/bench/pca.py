@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cliargs import OneLineParser, count
-from ..basis import fit_basis
+from ..methods.pca.basis import fit_basis
 from ..geometry import procrustes_align
 from ..metrics import pa_mpjpe, thesis_error_e
 from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai

@@ -32,7 +32,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from ..basis import fit_basis
+from ..methods.pca.basis import fit_basis
 from ..cliargs import OneLineParser, count
 from ..metrics import pa_mpjpe
 from ..methods import (reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose, reconstruct_pca,

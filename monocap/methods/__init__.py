@@ -5,7 +5,7 @@ from .base import Reconstruction, check_observations
 from .baselines import reconstruct_mean_depth, reconstruct_mean_pose
 from .kcs import reconstruct_kcs
 from .nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
-from .pca import reconstruct_pca, reconstruct_pca_periodic
+from .pca import reconstruct_pca, reconstruct_pca_auto, reconstruct_pca_periodic
 from .repnet import reconstruct_repnet, reconstruct_supervised
 
 METHODS = {
@@ -19,21 +19,8 @@ METHODS = {
     "bregler": reconstruct_bregler,
     "akhter-dct": reconstruct_akhter_dct,
     "dai": reconstruct_dai,
+    "pca-auto": reconstruct_pca_auto,
 }
-
-
-def reconstruct_pca_auto(keypoints_2d, skeleton, confidence=None, **options):
-    """Sec. 4.1.6.9: :func:`monocap.classify.reconstruct_pca_auto` (periodic / non-periodic segments).
-
-    ``monocap.classify`` builds on this package, so it is imported when the method is called, not
-    when the package is: importing ``monocap.classify`` first must not run into a half-initialised
-    ``monocap.methods``.
-    """
-    from ..classify import reconstruct_pca_auto as fn
-    return fn(keypoints_2d, skeleton, confidence, **options)
-
-
-METHODS["pca-auto"] = reconstruct_pca_auto
 
 __all__ = ["InputError", "Reconstruction", "check_observations", "reconstruct_kcs", "reconstruct_mean_pose",
            "reconstruct_mean_depth", "reconstruct_pca",

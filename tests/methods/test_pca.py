@@ -13,7 +13,7 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from monocap.basis import fit_basis, load_basis
+from monocap.methods.pca.basis import fit_basis, load_basis
 from monocap.data import demo_walk
 from monocap.io.paths import shared_data_dir
 from monocap.errors import InputError

@@ -19,7 +19,7 @@ def _modules() -> list[str]:
 
 def test_there_are_modules_to_import():
     mods = _modules()
-    assert "monocap.classify" in mods and "monocap.methods.kcs" in mods and len(mods) > 30
+    assert "monocap.methods.pca.classify" in mods and "monocap.methods.kcs" in mods and len(mods) > 30
 
 
 def test_every_module_imports_first_in_a_fresh_interpreter():

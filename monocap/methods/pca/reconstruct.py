@@ -1,7 +1,7 @@
 """Learned pose bases with periodic and non-periodic constraints (thesis Sec. 4.1, Algorithm 1).
 
 Model (Eqs. 4.1-4.7, rows form): ``X_t = Q_0 + sum_l theta_{t,l} Q_l`` with a fixed learned basis
-(:class:`monocap.basis.PoseBasis`, canonical frame Y up) and a weak-perspective camera per frame,
+(:class:`monocap.methods.pca.basis.PoseBasis`, canonical frame Y up) and a weak-perspective camera per frame,
 ``W_t = X_t K_t^T + t_t``; ``K_t`` is the per-frame world->camera rotation (first two rows) times a
 scale, so it also carries the person's heading.  Algorithm 1 alternates
 
@@ -41,11 +41,11 @@ import time
 
 import numpy as np
 
-from .. import basis as _basis   # module import: monocap.basis imports monocap.methods.base
-from ..camera import camera_scale, estimate_weak_perspective, weak_perspective_project
-from ..skeleton import Skeleton
-from ..errors import InputError
-from .base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
+from . import basis as _basis
+from ...camera import camera_scale, estimate_weak_perspective, weak_perspective_project
+from ...skeleton import Skeleton
+from ...errors import InputError
+from ..base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
 
 __all__ = ["reconstruct_pca", "reconstruct_pca_periodic", "periodic_init", "periodic_coefficients"]
 
@@ -231,7 +231,7 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         keypoints_2d: ``(T, J, 2)`` pixels, ``T >= 2``.
         skeleton: the keypoints' joint set; must be the basis's.
         confidence: ``(T, J)`` in [0, 1]; 0 = missing joint (drops out of the objective).
-        basis: a :class:`~monocap.basis.PoseBasis`, a file from ``monocap basis fit`` or a
+        basis: a :class:`~monocap.methods.pca.basis.PoseBasis`, a file from ``monocap basis fit`` or a
             shipped name (``'walk'``, ``'run'``, ``'jump'``).
         beta: weight of ``r_B = beta sum_i Var(b_i)`` (Eq. 4.21) against the mean per-frame squared
             reprojection error in metres (residual / camera scale); 0 = unregularised.
@@ -250,7 +250,7 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
 
     Example:
         >>> from monocap.data import demo_walk
-        >>> from monocap.basis import fit_basis
+        >>> from monocap.methods.pca.basis import fit_basis
         >>> from monocap.simulate import simulate_observations
         >>> P, sk = demo_walk()
         >>> obs = simulate_observations(P, sk, seed=0)

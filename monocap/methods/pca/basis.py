@@ -28,10 +28,10 @@ from typing import Sequence
 
 import numpy as np
 
-from .geometry import rotation_y
-from .io.atomic import atomic_write
-from .errors import InputError
-from .skeleton import Skeleton
+from ...geometry import rotation_y
+from ...io.atomic import atomic_write
+from ...errors import InputError
+from ...skeleton import Skeleton
 
 __all__ = ["PoseBasis", "fit_basis", "save_basis", "load_basis", "canonical_poses", "SHIPPED_BASES",
            "check_basis_skeleton"]
@@ -207,7 +207,7 @@ def check_basis_skeleton(basis: PoseBasis, skeleton: Skeleton, what: str = "inpu
 # ---------------------------------------------------------------------------------- files
 def save_basis(basis: PoseBasis, path: str | os.PathLike) -> Path:
     """Write ``basis`` to ``path`` (``.npz``, compressed, atomically; no ``.npz`` is appended)."""
-    from .io.npz import _skeleton_string
+    from ...io.npz import _skeleton_string
     sk_text, _ = _skeleton_string(basis.skeleton, f"save_basis({str(path)!r})")
     arrays = {"mean": basis.mean, "components": basis.components, "explained_variance": basis.explained_variance,
               "total_variance": np.asarray(basis.total_variance), "skeleton": np.asarray(sk_text),
@@ -228,7 +228,7 @@ def load_basis(path_or_name: str | os.PathLike | PoseBasis) -> PoseBasis:
     """
     if isinstance(path_or_name, PoseBasis):
         return path_or_name
-    from .io.npz import _read_arrays, _resolve
+    from ...io.npz import _read_arrays, _resolve
     name = str(path_or_name)
     if name in SHIPPED_BASES and not Path(name).exists():
         with resources.as_file(_shipped_path(name)) as p:
@@ -246,7 +246,7 @@ def _load(p: Path, where: str, _read_arrays, _resolve) -> PoseBasis:
     missing = [k for k in ("mean", "components", "explained_variance", "skeleton") if k not in raw]
     if missing:
         raise InputError(f"{where}: not a pose basis (missing {', '.join(missing)}); write one with "
-                         f"`monocap basis fit` or monocap.basis.save_basis")
+                         f"`monocap basis fit` or monocap.methods.pca.basis.save_basis")
     sk_arr = raw["skeleton"]
     if sk_arr.shape != () or sk_arr.dtype.kind not in "US":
         raise InputError(f"{where}: 'skeleton' must be a single string")

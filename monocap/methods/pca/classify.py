@@ -43,10 +43,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import basis as _basis
-from .errors import InputError
-from .methods.base import Reconstruction, check_observations
-from .methods.pca import reconstruct_pca, reconstruct_pca_periodic
-from .skeleton import Skeleton
+from ...errors import InputError
+from ..base import Reconstruction, check_observations
+from .reconstruct import reconstruct_pca, reconstruct_pca_periodic
+from ...skeleton import Skeleton
 
 __all__ = ["Segment", "periodic_error_curve", "classify_motion", "reconstruct_pca_auto", "DEFAULT_THRESHOLD",
            "DEFAULT_WINDOW", "PERIODIC", "NON_PERIODIC"]
@@ -119,7 +119,7 @@ def periodic_error_curve(keypoints_2d: np.ndarray, skeleton: Skeleton, confidenc
     Args:
         keypoints_2d: ``(T, J, 2)`` pixels, ``T >= window``.
         confidence: ``(T, J)``, 0 = missing.
-        basis: basis of the periodic motion class (a :class:`~monocap.basis.PoseBasis`, a file or a
+        basis: basis of the periodic motion class (a :class:`~monocap.methods.pca.basis.PoseBasis`, a file or a
             shipped name).
         window: frames per periodic reconstruction (>= 4).
         stride: frames between window starts (default ``window // 2``).

@@ -1,13 +1,16 @@
-"""Rotations and Procrustes alignment on batched row-vector point sets.
+"""Rotations and Procrustes alignment on batched row-vector point sets: monocap's one home for them.
 
 Points are rows: a pose is ``(..., J, 3)``; a rotation ``R`` acts as ``x @ R.T`` (column-vector
-``R x``).  All functions broadcast over leading dimensions.
+``R x``).  All functions broadcast over leading dimensions.  Euler angles (the BVH and ASF/AMC
+conventions) go through :class:`scipy.spatial.transform.Rotation`; the single-axis rotations,
+the 2D ones and :func:`rotation_between` are closed forms that keep arbitrary batch shapes.
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["rotation_x", "rotation_y", "rotation_z", "procrustes_align", "orthonormalize_rows", "random_rotation"]
+__all__ = ["rotation_x", "rotation_y", "rotation_z", "rotation_2d", "rotate_2d", "euler_matrix", "rotation_between",
+           "procrustes_align", "orthonormalize_rows", "random_rotation"]
 
 
 def _rot(angle, axes):
@@ -37,6 +40,62 @@ def rotation_y(angle) -> np.ndarray:
 def rotation_z(angle) -> np.ndarray:
     """Rotations ``(..., 3, 3)`` about Z by ``angle`` radians (right-handed)."""
     return _rot(angle, (0, 1))
+
+
+def rotation_2d(angle) -> np.ndarray:
+    """Image-plane rotations ``(..., 2, 2)`` by ``angle`` radians (counter-clockwise for Y up)."""
+    a = np.asarray(angle, dtype=np.float64)
+    c, s = np.cos(a), np.sin(a)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+def rotate_2d(points: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """``points (N, J, 2) @ R^T`` per pose for ``R (N, 2, 2)`` (NaN for missing joints stays NaN)."""
+    return np.einsum("nja,nba->njb", np.asarray(points, dtype=np.float64), R)
+
+
+def euler_matrix(axes: str, angles, *, extrinsic: bool = False) -> np.ndarray:
+    """Rotations ``(..., 3, 3)`` from Euler ``angles (..., len(axes))`` in radians about ``axes``
+    (a string over ``xyz``, 0 to 3 letters; none gives the identity).
+
+    Intrinsic (default): ``R_{axes[0]} @ R_{axes[1]} @ ...``, the first listed axis the leftmost
+    factor (the BVH channel convention).  ``extrinsic``: the first listed axis is applied first,
+    ``"xyz"`` gives ``Rz @ Ry @ Rx`` (the ASF ``axis`` / ``order`` convention).
+    """
+    angles = np.asarray(angles, dtype=np.float64)
+    if angles.shape[-1:] != (len(axes),):
+        raise ValueError(f"euler_matrix: angles {angles.shape} do not end in {len(axes)} (axes {axes!r})")
+    shape = angles.shape[:-1]
+    if not axes:
+        return np.broadcast_to(np.eye(3), shape + (3, 3)).copy()
+    from scipy.spatial.transform import Rotation
+
+    seq = axes.lower() if extrinsic else axes.upper()
+    R = Rotation.from_euler(seq, angles.reshape(-1, len(axes))).as_matrix()
+    return R.reshape(shape + (3, 3))
+
+
+def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Smallest rotations ``(..., 3, 3)`` turning unit vectors ``a`` into ``b`` ``(..., 3)``."""
+    a = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-12)
+    b = b / np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), 1e-12)
+    v = np.cross(a, b)
+    c = (a * b).sum(-1)
+    # antiparallel: rotate by pi about any axis orthogonal to a
+    anti = c < -1 + 1e-9
+    if anti.any():
+        alt = np.cross(a, np.array([1.0, 0.0, 0.0]))
+        alt = np.where((np.linalg.norm(alt, axis=-1) < 1e-6)[..., None], np.cross(a, np.array([0.0, 1.0, 0.0])), alt)
+        alt = alt / np.linalg.norm(alt, axis=-1, keepdims=True)
+    Vx = np.zeros(a.shape[:-1] + (3, 3))
+    Vx[..., 0, 1], Vx[..., 0, 2], Vx[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    Vx[..., 1, 0], Vx[..., 2, 0], Vx[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    k = 1.0 / np.maximum(1.0 + c, 1e-12)
+    R = np.eye(3) + Vx + (Vx @ Vx) * k[..., None, None]
+    if anti.any():
+        Rpi = 2 * alt[..., :, None] * alt[..., None, :] - np.eye(3)
+        R = np.where(anti[..., None, None], Rpi, R)
+    return R
 
 
 def random_rotation(rng: np.random.Generator, size: tuple[int, ...] = ()) -> np.ndarray:

@@ -30,10 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import procrustes_align
+from .geometry import procrustes_align, rotation_between
 from .skeleton import Skeleton
 
-__all__ = ["KinematicFit", "fit_kinematics", "forward_kinematics", "rotation_between", "limb_roles", "t_pose",
+__all__ = ["KinematicFit", "fit_kinematics", "forward_kinematics", "chain_forward", "limb_roles", "t_pose",
            "foot_joints", "floor_height"]
 
 
@@ -53,37 +53,44 @@ class KinematicFit:
     fit_error_mm: np.ndarray
 
 
-def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Smallest rotations ``(..., 3, 3)`` turning unit vectors ``a`` into ``b`` ``(..., 3)``."""
-    a = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-12)
-    b = b / np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), 1e-12)
-    v = np.cross(a, b)
-    c = (a * b).sum(-1)
-    # antiparallel: rotate by pi about any axis orthogonal to a
-    anti = c < -1 + 1e-9
-    if anti.any():
-        alt = np.cross(a, np.array([1.0, 0.0, 0.0]))
-        alt = np.where((np.linalg.norm(alt, axis=-1) < 1e-6)[..., None], np.cross(a, np.array([0.0, 1.0, 0.0])), alt)
-        alt = alt / np.linalg.norm(alt, axis=-1, keepdims=True)
-    Vx = np.zeros(a.shape[:-1] + (3, 3))
-    Vx[..., 0, 1], Vx[..., 0, 2], Vx[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    Vx[..., 1, 0], Vx[..., 2, 0], Vx[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-    k = 1.0 / np.maximum(1.0 + c, 1e-12)
-    R = np.eye(3) + Vx + (Vx @ Vx) * k[..., None, None]
-    if anti.any():
-        Rpi = 2 * alt[..., :, None] * alt[..., None, :] - np.eye(3)
-        R = np.where(anti[..., None, None], Rpi, R)
-    return R
+def chain_forward(parents, offsets: np.ndarray, root: np.ndarray, local_rot: np.ndarray, *,
+                  order=None, own_frame: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Forward kinematics of a kinematic chain: ``(positions (T, N, 3), global rotations (T, N, 3, 3))``.
+
+    ``parents[j]`` is joint ``j``'s parent (< 0 for a root); ``local_rot (T, N, 3, 3)`` its rotation
+    relative to the parent, so ``G_j = G_parent @ L_j``; ``offsets (N, 3)`` or ``(T, N, 3)`` the
+    vector from the parent to ``j`` (a root's is ignored: it stands at ``root (T, 3)``, or at ``root[:, j]`` for ``root (T, N, 3)``).  The
+    offset is turned by the parent's global rotation (BVH, and monocap's own fits), or by the joint's
+    own with ``own_frame`` (ASF, where a bone's direction is given in its own frame).  ``order``
+    lists the joints parents first (default: index order, which must then have that property).
+    The one place where monocap composes a chain: the BVH and ASF/AMC readers and
+    :func:`forward_kinematics` go through it.
+    """
+    local_rot = np.asarray(local_rot, dtype=np.float64)
+    offsets = np.asarray(offsets, dtype=np.float64)
+    root = np.asarray(root, dtype=np.float64)
+    T, N = local_rot.shape[:2]
+    P = np.zeros((T, N, 3))
+    G = np.zeros((T, N, 3, 3))
+    for j in (range(N) if order is None else order):
+        p = parents[j]
+        if p < 0:
+            P[:, j], G[:, j] = (root if root.ndim == 2 else root[:, j]), local_rot[:, j]
+            continue
+        G[:, j] = G[:, p] @ local_rot[:, j]
+        off = offsets[j] if offsets.ndim == 2 else offsets[:, j]
+        P[:, j] = P[:, p] + ((G[:, j] if own_frame else G[:, p]) @ off[..., None])[..., 0]
+    return P, G
 
 
 def forward_kinematics(skeleton: Skeleton, offsets: np.ndarray, root: np.ndarray, global_rot: np.ndarray) -> np.ndarray:
-    """Positions ``(T, J, 3)`` from rest ``offsets (J, 3)``, ``root (T, 3)`` and global rotations."""
-    T, J = len(root), skeleton.num_joints
-    P = np.zeros((T, J, 3))
-    for j in range(J):
-        p = skeleton.parents[j]
-        P[:, j] = root if p < 0 else P[:, p] + global_rot[:, p] @ offsets[j]
-    return P
+    """Positions ``(T, J, 3)`` from rest ``offsets (J, 3)``, ``root (T, 3)`` and global rotations
+    ``(T, J, 3, 3)`` (:func:`chain_forward` with each joint's local rotation taken from them)."""
+    parents = np.asarray(skeleton.parents)
+    G = np.asarray(global_rot, dtype=np.float64)
+    Gp = G[:, np.maximum(parents, 0)]
+    local = np.where((parents < 0)[None, :, None, None], G, np.swapaxes(Gp, -1, -2) @ G)
+    return chain_forward(skeleton.parents, offsets, root, local)[0]
 
 
 def limb_roles(skeleton: Skeleton, pose: np.ndarray | None = None) -> tuple[str, ...]:

@@ -4,7 +4,8 @@ import numpy as np
 from monocap.data import demo_walk
 from monocap.geometry import random_rotation
 from monocap.io.bvh import read_bvh, write_bvh
-from monocap.kinematics import fit_kinematics, rotation_between
+from monocap.geometry import rotation_between
+from monocap.kinematics import fit_kinematics
 from monocap.skeleton import bone_lengths
 
 

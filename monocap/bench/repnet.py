@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cliargs import OneLineParser, non_negative_count
+from ..geometry import rotation_2d
 from ..metrics import mpjpe, pa_mpjpe, pck3d, symmetry_error
 from ..skeleton import get_skeleton
 from .common import machine_line, print_table, require_data
@@ -213,8 +214,7 @@ def run(argv: list[str] | None = None) -> int:
 
 def rotate_about_root(W: np.ndarray, degrees: float, root: int = 0) -> np.ndarray:
     """2D poses ``(N, J, 2)`` rotated in the image plane by ``degrees`` about each pose's root."""
-    a = np.deg2rad(degrees)
-    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    R = rotation_2d(np.deg2rad(degrees))
     c = W[:, root:root + 1]
     return (W - c) @ R.T + c
 

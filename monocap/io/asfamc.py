@@ -29,7 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from monocap.io.motion import Motion, _rotation_product
+from monocap.geometry import euler_matrix
+from monocap.io.motion import Motion
+from monocap.kinematics import chain_forward
 from monocap.skeleton import Skeleton, _lr_by_name
 
 __all__ = ["AsfBone", "AsfSkeleton", "read_asf", "read_amc", "read_asfamc", "ASF_BONE_TO_CMU_BVH"]
@@ -305,8 +307,8 @@ def _euler(angles: np.ndarray, order: str) -> np.ndarray:
     """``E(angles, order)`` ``(..., 3, 3)``: angles ``(..., 3)`` about x, y, z (radians), the first
     axis of ``order`` applied first, i.e. ``"XYZ"`` gives ``Rz @ Ry @ Rx``."""
     angles = np.asarray(angles, dtype=np.float64)
-    rev = order[::-1].lower()
-    return _rotation_product(rev, np.stack([angles[..., "xyz".index(a)] for a in rev], axis=-1))
+    return euler_matrix(order.lower(), np.stack([angles[..., "xyz".index(a)] for a in order.lower()], axis=-1),
+                        extrinsic=True)
 
 
 def _asf_fk(asf: AsfSkeleton, values: np.ndarray, columns: dict[str, list[int]],
@@ -318,8 +320,9 @@ def _asf_fk(asf: AsfSkeleton, values: np.ndarray, columns: dict[str, list[int]],
     """
     T = values.shape[0]
     index = {"root": 0, **{b.name: k + 1 for k, b in enumerate(asf.bones)}}
-    pos = np.zeros((T, len(index), 3))
-    rot = np.zeros((T, len(index), 3, 3))
+    local = np.zeros((T, len(index), 3, 3))
+    offsets = np.zeros((len(index), 3))
+    parents = [-1] * len(index)
 
     trans = np.broadcast_to(asf.root_position, (T, 3)).copy()
     ang = np.zeros((T, 3))
@@ -329,8 +332,7 @@ def _asf_fk(asf: AsfSkeleton, values: np.ndarray, columns: dict[str, list[int]],
         else:
             ang[:, "xyz".index(ch[1])] = values[:, c] * to_rad
     C0 = _euler(asf.root_orientation, asf.root_axis_order)
-    pos[:, 0] = trans
-    rot[:, 0] = C0 @ _euler(ang, asf.root_axis_order) @ C0.T
+    local[:, 0] = C0 @ _euler(ang, asf.root_axis_order) @ C0.T
 
     # Bones in an order where every parent comes first (the :bonedata order need not be one).
     done, order = {"root"}, []
@@ -348,11 +350,10 @@ def _asf_fk(asf: AsfSkeleton, values: np.ndarray, columns: dict[str, list[int]],
         for ch, c in zip(b.dof, columns.get(b.name, [])):
             ang[:, "xyz".index(ch[1])] = values[:, c] * to_rad
         C = _euler(b.axis, b.axis_order)
-        local = C @ _euler(ang, b.axis_order) @ C.T
-        p, k = index[b.parent], index[b.name]
-        rot[:, k] = rot[:, p] @ local
-        pos[:, k] = pos[:, p] + rot[:, k] @ (b.direction * b.length)
-    return pos
+        k = index[b.name]
+        local[:, k] = C @ _euler(ang, b.axis_order) @ C.T
+        parents[k], offsets[k] = index[b.parent], b.direction * b.length
+    return chain_forward(parents, offsets, trans, local, order=[0, *(index[b.name] for b in order)], own_frame=True)[0]
 
 
 # ====================================================================== AMC parsing

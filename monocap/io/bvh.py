@@ -25,7 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
-from monocap.io.motion import CMU_UNIT_M, Motion, _rotation_product
+from monocap.geometry import euler_matrix
+from monocap.io.motion import CMU_UNIT_M, Motion
+from monocap.kinematics import chain_forward
 from monocap.skeleton import Skeleton, _lr_by_name, get_skeleton
 
 __all__ = ["read_bvh", "write_bvh"]
@@ -195,8 +197,8 @@ def _parse_motion(lines: list[str], first: int, n_channels: int, where: str) -> 
 def _forward_kinematics(nodes: list[_Node], values: np.ndarray) -> np.ndarray:
     """Positions ``(T, N, 3)`` in file units of all nodes from channel values ``(T, C)``."""
     T, N = values.shape[0], len(nodes)
-    pos = np.zeros((T, N, 3))
-    rot = np.zeros((T, N, 3, 3))
+    offsets = np.zeros((T, N, 3))
+    local = np.zeros((T, N, 3, 3))
     col = 0
     for j, node in enumerate(nodes):  # parents precede children in file order
         rot_axes, rot_cols, trans = "", [], np.zeros((T, 3))
@@ -208,16 +210,9 @@ def _forward_kinematics(nodes: list[_Node], values: np.ndarray) -> np.ndarray:
             else:
                 trans[:, "xyz".index(axis)] = values[:, col]
             col += 1
-        local = _rotation_product(rot_axes, np.deg2rad(values[:, rot_cols]))
-        offset = node.offset + trans
-        if node.parent < 0:
-            pos[:, j] = offset
-            rot[:, j] = local
-        else:
-            G = rot[:, node.parent]
-            pos[:, j] = pos[:, node.parent] + np.einsum("tab,tb->ta", G, offset)
-            rot[:, j] = G @ local
-    return pos
+        local[:, j] = euler_matrix(rot_axes, np.deg2rad(values[:, rot_cols]))
+        offsets[:, j] = node.offset + trans
+    return chain_forward([node.parent for node in nodes], offsets, offsets, local)[0]
 
 
 def _skeleton_for(names: tuple[str, ...], parents: tuple[int, ...], stem: str,

@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from monocap.geometry import rotation_x, rotation_y, rotation_z
 from monocap.skeleton import Skeleton, convert as convert_joints, get_joint_map, get_skeleton, list_skeletons
 
 __all__ = ["Motion", "CMU_UNIT_M"]
@@ -117,21 +116,3 @@ class Motion:
     def __repr__(self) -> str:
         return (f"Motion({self.source!r}, T={self.num_frames}, skeleton={self.skeleton.name!r}, "
                 f"fps={self.fps:g})")
-
-
-# ====================================================================== rotation helper
-_AXIS_ROTATION = {"x": rotation_x, "y": rotation_y, "z": rotation_z}
-
-
-def _rotation_product(axes: str, angles: np.ndarray) -> np.ndarray:
-    """``R_{axes[0]}(angles[..., 0]) @ R_{axes[1]}(angles[..., 1]) @ ...`` ``(..., 3, 3)``.
-
-    ``axes`` is a string over ``xyz``; ``angles`` is ``(..., len(axes))`` in radians.  The *first*
-    listed axis is the leftmost factor, i.e. it is applied last to a column vector (the BVH
-    channel convention).
-    """
-    angles = np.asarray(angles, dtype=np.float64)
-    R = np.broadcast_to(np.eye(3), angles.shape[:-1] + (3, 3)).copy()
-    for n, ax in enumerate(axes):
-        R = R @ _AXIS_ROTATION[ax](angles[..., n])
-    return R

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..geometry import procrustes_align
+from ..geometry import procrustes_align, rotate_2d, rotation_2d
 from ..errors import InputError
 from ..skeleton import Skeleton, convert
 
@@ -59,13 +59,7 @@ def upright_rotation(keypoints: np.ndarray, mask: np.ndarray, skeleton: Skeleton
     norm = np.linalg.norm(v, axis=1)
     ok = ok_a & ok_b & (norm > 1e-9 * np.maximum(np.abs(W).max((1, 2)), 1e-300))
     theta = np.where(ok, -np.pi / 2 - np.arctan2(v[:, 1], v[:, 0]), 0.0)
-    c, s = np.cos(theta), np.sin(theta)
-    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
-
-
-def rotate_2d(keypoints: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """``keypoints (N, J, 2) @ R^T`` per pose for ``R (N, 2, 2)`` (NaN for missing joints stays NaN)."""
-    return np.einsum("nja,nba->njb", np.asarray(keypoints, dtype=np.float64), R)
+    return rotation_2d(theta)
 
 
 def align_to_template(poses: np.ndarray, skeleton: Skeleton, template: np.ndarray | None = None, *,

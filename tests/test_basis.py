@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import os
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -150,12 +151,9 @@ def test_bad_inputs_and_files(tmp_path):
 
 def test_canonical_heading_skips_zero_length_cmu_hip_joints():
     # CMU's LHipJoint/RHipJoint coincide with the root; the heading must come from LeftHip/RightHip.
-    from importlib import resources
-
     from monocap.methods.pca.basis import canonical_poses
     from monocap.io.bvh import read_bvh
-    with resources.as_file(resources.files("monocap.data").joinpath("cmu_35_01_head.bvh")) as p:
-        mo = read_bvh(p)
+    mo = read_bvh(Path(__file__).parent / "data" / "cmu_35_01_head.bvh")
     P = canonical_poses(mo.poses_3d, mo.skeleton)
     hip = P[:, mo.skeleton.index("LeftHip")] - P[:, mo.skeleton.index("RightHip")]
     assert np.all(hip[:, 0] > 0.15) and np.allclose(hip[:, 2], 0.0, atol=1e-9)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -65,9 +66,7 @@ def test_basis_fit_then_reconstruct(walk_input, capsys):
     # trained on the test sequence itself (k=4 keeps 99.0 % of its variance): measured 9.6 mm
     assert float(pa_mpjpe(load_monocap_npz(out)["poses_3d"], P).mean()) < 13.0
     # BVH input (the embedded CMU excerpt, 40 frames at 120 Hz -> 10 at 30 Hz)
-    import monocap.data
-    from pathlib import Path
-    bvh = Path(monocap.data.__file__).parent / "cmu_35_01_head.bvh"
+    bvh = Path(__file__).parent / "data" / "cmu_35_01_head.bvh"
     assert main(["basis", "fit", str(bvh), "-k", "3", "-o", str(d / "bvh.npz")]) == 0
     assert "10 poses" in capsys.readouterr().out
     # a file without poses_3d, an unsupported format, the output among the inputs

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from importlib import resources
 
 import numpy as np
@@ -274,8 +275,7 @@ def test_coco17_to_h36m17_hip_is_the_mean_of_the_hips_with_the_lower_confidence(
 
 def _embedded_bvh(include_end_sites=True):
     from monocap.io.bvh import read_bvh
-    with resources.as_file(resources.files("monocap.data").joinpath("cmu_35_01_head.bvh")) as p:
-        return read_bvh(p, include_end_sites=include_end_sites)
+    return read_bvh(Path(__file__).parent / "data" / "cmu_35_01_head.bvh", include_end_sites=include_end_sites)
 
 
 def _embedded_walk():

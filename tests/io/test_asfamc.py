@@ -13,7 +13,7 @@ from monocap.io.motion import CMU_UNIT_M
 from monocap.skeleton import bone_lengths
 
 REPO = Path(__file__).resolve().parents[2]
-DATA = REPO / "monocap" / "data"
+DATA = REPO / "tests" / "data"
 ASF, AMC, BVH = DATA / "cmu_35.asf", DATA / "cmu_35_01_head.amc", DATA / "cmu_35_01_head.bvh"
 CMU = REPO / ".." / "shared" / "data" / "cmu"
 needs_cmu = pytest.mark.skipif(not (CMU / "asfamc").is_dir(), reason="../shared/data/cmu not available")

@@ -12,7 +12,7 @@ from monocap.io.motion import CMU_UNIT_M
 from monocap.skeleton import bone_lengths, get_skeleton
 
 REPO = Path(__file__).resolve().parents[2]
-FIXTURE = REPO / "monocap" / "data" / "cmu_35_01_head.bvh"
+FIXTURE = REPO / "tests" / "data" / "cmu_35_01_head.bvh"
 CMU = REPO / ".." / "shared" / "data" / "cmu"
 needs_cmu = pytest.mark.skipif(not (CMU / "bvh").is_dir(), reason="../shared/data/cmu not available")
 

@@ -2,8 +2,9 @@
 
 Points are rows: a pose is ``(..., J, 3)``; a rotation ``R`` acts as ``x @ R.T`` (column-vector
 ``R x``).  All functions broadcast over leading dimensions.  Euler angles (the BVH and ASF/AMC
-conventions) go through :class:`scipy.spatial.transform.Rotation`; the single-axis rotations,
-the 2D ones and :func:`rotation_between` are closed forms that keep arbitrary batch shapes.
+conventions) are :func:`euler_matrix` (the matrices of :class:`scipy.spatial.transform.Rotation`'s
+``from_euler``, kept as closed forms for arbitrary batch shapes), with the single-axis
+rotations, the 2D ones and :func:`rotation_between`.
 """
 from __future__ import annotations
 
@@ -63,16 +64,16 @@ def euler_matrix(axes: str, angles, *, extrinsic: bool = False) -> np.ndarray:
     ``"xyz"`` gives ``Rz @ Ry @ Rx`` (the ASF ``axis`` / ``order`` convention).
     """
     angles = np.asarray(angles, dtype=np.float64)
-    if angles.shape[-1:] != (len(axes),):
-        raise ValueError(f"euler_matrix: angles {angles.shape} do not end in {len(axes)} (axes {axes!r})")
-    shape = angles.shape[:-1]
-    if not axes:
-        return np.broadcast_to(np.eye(3), shape + (3, 3)).copy()
-    from scipy.spatial.transform import Rotation
-
-    seq = axes.lower() if extrinsic else axes.upper()
-    R = Rotation.from_euler(seq, angles.reshape(-1, len(axes))).as_matrix()
-    return R.reshape(shape + (3, 3))
+    if angles.shape[-1:] != (len(axes),) or set(axes.lower()) - set("xyz"):
+        raise ValueError(f"euler_matrix: axes {axes!r} over 'xyz' and angles (..., {len(axes)}), got {angles.shape}")
+    # the product of the elementary rotations (the same matrices as scipy's Rotation.from_euler with
+    # "XYZ"-style intrinsic / "xyz"-style extrinsic sequences, tests/test_geometry.py), kept in this
+    # form because it is exact to the last bit for every batch shape, which the readers rely on
+    factors = [_AXIS[a](angles[..., n]) for n, a in enumerate(axes.lower())]
+    R = np.broadcast_to(np.eye(3), angles.shape[:-1] + (3, 3)).copy()
+    for F in (factors[::-1] if extrinsic else factors):
+        R = R @ F
+    return R
 
 
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -96,6 +97,9 @@ def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         Rpi = 2 * alt[..., :, None] * alt[..., None, :] - np.eye(3)
         R = np.where(anti[..., None, None], Rpi, R)
     return R
+
+
+_AXIS = {"x": rotation_x, "y": rotation_y, "z": rotation_z}
 
 
 def random_rotation(rng: np.random.Generator, size: tuple[int, ...] = ()) -> np.ndarray:

@@ -53,8 +53,9 @@ class KinematicFit:
     fit_error_mm: np.ndarray
 
 
-def chain_forward(parents, offsets: np.ndarray, root: np.ndarray, local_rot: np.ndarray, *,
-                  order=None, own_frame: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def chain_forward(parents, offsets: np.ndarray, root: np.ndarray, local_rot: np.ndarray | None = None, *,
+                  global_rot: np.ndarray | None = None, order=None,
+                  own_frame: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Forward kinematics of a kinematic chain: ``(positions (T, N, 3), global rotations (T, N, 3, 3))``.
 
     ``parents[j]`` is joint ``j``'s parent (< 0 for a root); ``local_rot (T, N, 3, 3)`` its rotation
@@ -63,34 +64,38 @@ def chain_forward(parents, offsets: np.ndarray, root: np.ndarray, local_rot: np.
     offset is turned by the parent's global rotation (BVH, and monocap's own fits), or by the joint's
     own with ``own_frame`` (ASF, where a bone's direction is given in its own frame).  ``order``
     lists the joints parents first (default: index order, which must then have that property).
+    ``global_rot (T, N, 3, 3)`` instead of ``local_rot``: the joints' global rotations, given.
     The one place where monocap composes a chain: the BVH and ASF/AMC readers and
     :func:`forward_kinematics` go through it.
     """
-    local_rot = np.asarray(local_rot, dtype=np.float64)
+    if (local_rot is None) == (global_rot is None):
+        raise ValueError("chain_forward: give exactly one of local_rot and global_rot")
+    given = global_rot is not None
+    rot = np.asarray(global_rot if given else local_rot, dtype=np.float64)
     offsets = np.asarray(offsets, dtype=np.float64)
     root = np.asarray(root, dtype=np.float64)
-    T, N = local_rot.shape[:2]
+    T, N = rot.shape[:2]
     P = np.zeros((T, N, 3))
-    G = np.zeros((T, N, 3, 3))
+    G = rot.copy() if given else np.zeros((T, N, 3, 3))
     for j in (range(N) if order is None else order):
         p = parents[j]
         if p < 0:
-            P[:, j], G[:, j] = (root if root.ndim == 2 else root[:, j]), local_rot[:, j]
+            P[:, j] = root if root.ndim == 2 else root[:, j]
+            if not given:
+                G[:, j] = rot[:, j]
             continue
-        G[:, j] = G[:, p] @ local_rot[:, j]
-        off = offsets[j] if offsets.ndim == 2 else offsets[:, j]
-        P[:, j] = P[:, p] + ((G[:, j] if own_frame else G[:, p]) @ off[..., None])[..., 0]
+        if not given:
+            G[:, j] = G[:, p] @ rot[:, j]
+        R = G[:, j] if own_frame else G[:, p]
+        step = R @ offsets[j] if offsets.ndim == 2 else np.einsum("tab,tb->ta", R, offsets[:, j])
+        P[:, j] = P[:, p] + step
     return P, G
 
 
 def forward_kinematics(skeleton: Skeleton, offsets: np.ndarray, root: np.ndarray, global_rot: np.ndarray) -> np.ndarray:
     """Positions ``(T, J, 3)`` from rest ``offsets (J, 3)``, ``root (T, 3)`` and global rotations
-    ``(T, J, 3, 3)`` (:func:`chain_forward` with each joint's local rotation taken from them)."""
-    parents = np.asarray(skeleton.parents)
-    G = np.asarray(global_rot, dtype=np.float64)
-    Gp = G[:, np.maximum(parents, 0)]
-    local = np.where((parents < 0)[None, :, None, None], G, np.swapaxes(Gp, -1, -2) @ G)
-    return chain_forward(skeleton.parents, offsets, root, local)[0]
+    ``(T, J, 3, 3)`` (:func:`chain_forward`)."""
+    return chain_forward(skeleton.parents, offsets, root, global_rot=global_rot)[0]
 
 
 def limb_roles(skeleton: Skeleton, pose: np.ndarray | None = None) -> tuple[str, ...]:

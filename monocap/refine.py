@@ -219,10 +219,10 @@ def refine_sequence(keypoints_2d, skeleton: Skeleton, initial: Reconstruction, c
 
 def person_fit_config(keypoints_2d, confidence, scale_px_per_m: float) -> RefineConfig:
     """:data:`PERSON_FIT` with its 2D weight set from the noise of ``keypoints_2d`` ``(T, J, 2)``
-    (px; :func:`monocap.methods.kcs.estimate_noise_px`, from second temporal differences) at
+    (px; :func:`monocap.methods.common.estimate_noise_px`, from second temporal differences) at
     ``scale_px_per_m`` (the camera scale, px per metre)."""
     from dataclasses import replace
-    from .methods.kcs import estimate_noise_px
+    from .methods.common import estimate_noise_px
     W = np.asarray(keypoints_2d, dtype=np.float64)
     m = np.ones(W.shape[:2]) if confidence is None else np.asarray(confidence, dtype=np.float64)
     sigma = estimate_noise_px(np.nan_to_num(W), m * np.isfinite(W).all(-1)) / max(float(scale_px_per_m), 1e-12)

@@ -145,3 +145,39 @@ def test_procrustes_ignores_joints_with_zero_weight():
 def test_procrustes_rejects_mismatched_shapes():
     with pytest.raises(ValueError, match="same"):
         procrustes_align(np.zeros((17, 3)), np.zeros((16, 3)))
+
+
+def test_euler_matrix_is_scipys_from_euler_intrinsic_and_extrinsic():
+    from scipy.spatial.transform import Rotation
+
+    from monocap.geometry import euler_matrix
+    rng = np.random.default_rng(3)
+    for axes in ("zxy", "xyz", "yzx", "zyx", "xy", "z"):
+        ang = rng.uniform(-np.pi, np.pi, (4, 5, len(axes)))
+        flat = ang.reshape(-1, len(axes))
+        np.testing.assert_allclose(euler_matrix(axes, ang).reshape(-1, 3, 3),
+                                   Rotation.from_euler(axes.upper(), flat).as_matrix(), atol=1e-12)
+        np.testing.assert_allclose(euler_matrix(axes, ang, extrinsic=True).reshape(-1, 3, 3),
+                                   Rotation.from_euler(axes.lower(), flat).as_matrix(), atol=1e-12)
+    assert np.array_equal(euler_matrix("", np.zeros((3, 0))), np.broadcast_to(np.eye(3), (3, 3, 3)))
+    with pytest.raises(ValueError, match="axes"):
+        euler_matrix("xq", np.zeros((2, 2)))
+
+
+def test_chain_forward_composes_local_rotations_and_own_frame_offsets():
+    from monocap.geometry import rotation_z
+    from monocap.kinematics import chain_forward
+    parents = [-1, 0, 1]
+    off = np.array([[0.0, 0, 0], [1.0, 0, 0], [1.0, 0, 0]])
+    L = np.stack([np.eye(3), rotation_z(np.pi / 2), rotation_z(np.pi / 2)])[None]
+    P, G = chain_forward(parents, off, np.zeros((1, 3)), L)
+    # BVH convention: the offset turns with the parent's rotation
+    np.testing.assert_allclose(P[0], [[0, 0, 0], [1, 0, 0], [1, 1, 0]], atol=1e-12)
+    np.testing.assert_allclose(G[0, 2], rotation_z(np.pi), atol=1e-12)
+    P2, _ = chain_forward(parents, off, np.zeros((1, 3)), L, own_frame=True)
+    # ASF convention: with the joint's own rotation
+    np.testing.assert_allclose(P2[0], [[0, 0, 0], [0, 1, 0], [-1, 1, 0]], atol=1e-12)
+    P3, _ = chain_forward(parents, off, np.zeros((1, 3)), global_rot=G)
+    np.testing.assert_allclose(P3, P, atol=1e-12)
+    with pytest.raises(ValueError, match="exactly one"):
+        chain_forward(parents, off, np.zeros((1, 3)))

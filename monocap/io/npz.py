@@ -88,6 +88,18 @@ def _numeric(arr: np.ndarray, key: str, where: str) -> np.ndarray:
     return arr.astype(np.float64)
 
 
+def _points(arr: Any, key: str, dims: int, J: int, sk_desc: str, where: str) -> np.ndarray:
+    """``arr`` as float64 ``(frames >= 1, J, dims)``, or an InputError naming ``key``."""
+    arr = _numeric(np.asarray(arr), key, where)
+    if arr.ndim != 3 or arr.shape[-1] != dims:
+        raise InputError(f"{where}: {key!r} must be (frames, joints, {dims}), got shape {arr.shape}")
+    if arr.shape[1] != J:
+        raise InputError(f"{where}: {key!r} has {arr.shape[1]} joints but {sk_desc}")
+    if arr.shape[0] == 0:
+        raise InputError(f"{where}: {key!r} has no frames")
+    return arr
+
+
 def _validate(raw: dict[str, Any], skeleton: Skeleton, where: str) -> dict[str, Any]:
     """Check the standard keys of ``raw`` against ``skeleton``; return float64 copies."""
     J = skeleton.num_joints
@@ -100,14 +112,7 @@ def _validate(raw: dict[str, Any], skeleton: Skeleton, where: str) -> dict[str, 
     if kp is None and poses is None:
         raise InputError(f"{where}: has neither 'keypoints_2d' nor 'poses_3d'; a monocap file needs at least one")
     if kp is not None:
-        kp = _numeric(np.asarray(kp), "keypoints_2d", where)
-        if kp.ndim != 3 or kp.shape[-1] != 2:
-            raise InputError(f"{where}: 'keypoints_2d' must be (frames, joints, 2), got shape {kp.shape}")
-        if kp.shape[1] != J:
-            raise InputError(f"{where}: 'keypoints_2d' has {kp.shape[1]} joints but {sk_desc}")
-        if kp.shape[0] == 0:
-            raise InputError(f"{where}: 'keypoints_2d' has no frames")
-        out["keypoints_2d"] = kp
+        kp = out["keypoints_2d"] = _points(kp, "keypoints_2d", 2, J, sk_desc, where)
     if conf is not None:
         if kp is None:
             raise InputError(f"{where}: 'confidence' given without 'keypoints_2d'")
@@ -127,13 +132,7 @@ def _validate(raw: dict[str, Any], skeleton: Skeleton, where: str) -> dict[str, 
                              f"confidence > 0 (first: frame {t}, joint {skeleton.joints[j]!r}); "
                              f"set their confidence to 0 to mark them missing")
     if poses is not None:
-        poses = _numeric(np.asarray(poses), "poses_3d", where)
-        if poses.ndim != 3 or poses.shape[-1] != 3:
-            raise InputError(f"{where}: 'poses_3d' must be (frames, joints, 3), got shape {poses.shape}")
-        if poses.shape[1] != J:
-            raise InputError(f"{where}: 'poses_3d' has {poses.shape[1]} joints but {sk_desc}")
-        if poses.shape[0] == 0:
-            raise InputError(f"{where}: 'poses_3d' has no frames")
+        poses = _points(poses, "poses_3d", 3, J, sk_desc, where)
         if not np.isfinite(poses).all():
             raise InputError(f"{where}: 'poses_3d' contains NaN or infinite values")
         if kp is not None and poses.shape[0] != kp.shape[0]:

@@ -16,7 +16,7 @@ from ..camera import camera_rotation, camera_scale
 from ..skeleton import Skeleton
 from ..errors import InputError
 from .base import Reconstruction, check_observations
-from .kcs import initial_cameras
+from .common import initial_cameras
 
 __all__ = ["reconstruct_mean_pose", "reconstruct_mean_depth"]
 

@@ -40,56 +40,9 @@ from ..camera import camera_rotation, camera_scale, estimate_weak_perspective, w
 from ..skeleton import Skeleton
 from ..errors import InputError
 from .base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
+from .common import estimate_noise_px, initial_cameras, normalise_2d, reprojection_rms, svt
 
-__all__ = ["reconstruct_kcs", "initial_cameras"]
-
-
-def _svt(M: np.ndarray, tau: float) -> tuple[np.ndarray, int]:
-    """Singular value soft thresholding (the proximal map of ``tau ||.||_*``); returns (Y, rank).
-
-    ``M`` is tall (frames x 3b): the right singular vectors come from the small Gram matrix
-    ``M^T M``, so the cost is linear in the number of frames.
-    """
-    ev, V = np.linalg.eigh(M.T @ M)
-    S = np.sqrt(np.maximum(ev, 0.0))
-    keep = S > tau
-    if not keep.any():
-        return np.zeros_like(M), 0
-    V = V[:, keep]
-    shrink = (S[keep] - tau) / S[keep]
-    return ((M @ V) * shrink) @ V.T, int(keep.sum())
-
-
-def initial_cameras(W: np.ndarray, mask: np.ndarray, X0: np.ndarray, gamma: float = 0.0):
-    """Cameras fitted to the initial pose ``X0`` ``(J, 3)`` in every frame (Eq. 4.30).
-
-    (A weak-perspective camera cannot tell a pose from its depth mirror image: ``K diag(1, 1, -1)``
-    fits the mirrored pose exactly as well, so the mirror is not tried.)
-    """
-    K, t = estimate_weak_perspective(W, X0, mask, gamma=gamma)
-    return X0, K, t
-
-
-def _reproj_rms(W, m, X, K, t) -> float:
-    r = (weak_perspective_project(X, K, t) - W) ** 2
-    return float(np.sqrt((r.sum(-1) * m).sum() / max(m.sum(), 1)))
-
-
-def estimate_noise_px(W: np.ndarray, mask: np.ndarray) -> float:
-    """Robust 2D noise level (px) from second temporal differences ``(T, J, 2)``.
-
-    For white noise of std sigma, ``x_{t+1} - 2 x_t + x_{t-1}`` has std ``sqrt(6) sigma``; body
-    motion at video rates contributes far less, so the median absolute deviation of the second
-    differences over visible triplets estimates sigma (about 0.1 px on noise-free 30 Hz mocap).
-    """
-    if W.shape[0] < 3:
-        return 0.0
-    d2 = W[2:] - 2 * W[1:-1] + W[:-2]
-    ok = (mask[2:] > 0) & (mask[1:-1] > 0) & (mask[:-2] > 0)
-    v = d2[ok].ravel()
-    if v.size < 8:
-        return 0.0
-    return float(np.median(np.abs(v - np.median(v))) / 0.6745 / np.sqrt(6.0))
+__all__ = ["reconstruct_kcs"]
 
 
 @single_blas_thread
@@ -157,17 +110,13 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     DT = np.ascontiguousarray(Dm.T)
 
     # Normalise the 2D so that lam and step sizes do not depend on the image resolution.
-    mu = (W * m[..., None]).sum((0, 1)) / m.sum()
-    spread = np.sqrt(((W - mu) ** 2 * m[..., None]).sum() / m.sum())
-    if not spread > 0:
-        raise InputError("keypoints_2d: all visible keypoints coincide; nothing to reconstruct")
-    Wn = (W - mu) / spread
+    Wn, mu, spread = normalise_2d(W, m)
     noise_px = estimate_noise_px(W, m)
     lam_used = lam + noise_lam * noise_px / spread
 
     X0, K, tr = initial_cameras(Wn, m, X0, gamma=gamma)
     X = np.broadcast_to(X0, (T, J, 3)).copy()
-    history = [_reproj_rms(Wn, m, X, K, tr) * spread]
+    history = [reprojection_rms(Wn, m, X, K, tr) * spread]
     ranks: list[int] = []
     both = np.stack([m[:, p] * m[:, c] > 0 for p, c in skeleton.bones[:nt]], 1)   # (T, b) bone observed
     ea = np.array([a for a, _ in skeleton.extra_bones], dtype=int)
@@ -197,7 +146,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
                 np.add.at(gX, (slice(None), ea), gd)
                 np.add.at(gX, (slice(None), eb), -gd)
             gB = (Dm @ gX).reshape(T, -1)
-            dB_new, rank = _svt(Y - gB / L, lam_used / L)
+            dB_new, rank = svt(Y - gB / L, lam_used / L)
             a_new = (1 + np.sqrt(1 + 4 * a * a)) / 2
             Y = dB_new + ((a - 1) / a_new) * (dB_new - dB_prev)
             dB_prev, a = dB_new, a_new
@@ -218,11 +167,11 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             # trust the raw 2D less than the shape step's (denoised) estimate as the noise grows
             obs_weight = 1.0 / (1.0 + (sigma_len / 0.01) ** 2)
             X = _bone_step(X, K, s_t, skeleton, both, Wn, slack, sign_prior, obs_weight)
-        history.append(_reproj_rms(Wn, m, X, K, tr) * spread)
+        history.append(reprojection_rms(Wn, m, X, K, tr) * spread)
 
         # ---- camera step (Eq. 4.50-4.53)
         K, tr = estimate_weak_perspective(Wn, X, m, init=K, gamma=gamma)
-        history.append(_reproj_rms(Wn, m, X, K, tr) * spread)
+        history.append(reprojection_rms(Wn, m, X, K, tr) * spread)
         if verbose:
             print(f"kcs iteration {it + 1}: reprojection {history[-1]:.3f} px, rank {rank}")
         if it > 0 and abs(history[-3] - history[-1]) <= tol * max(history[-1], 1e-12):

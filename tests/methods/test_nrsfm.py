@@ -15,8 +15,8 @@ import pytest
 from monocap.data import demo_walk
 from monocap.methods import METHODS
 from monocap.errors import InputError
+from monocap.methods.factorisation import mirror_is_better as _mirror_is_better
 from monocap.methods.nrsfm import (
-    _mirror_is_better,
     dct_basis,
     reconstruct_akhter_dct,
     reconstruct_bregler,

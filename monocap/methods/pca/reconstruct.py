@@ -42,10 +42,11 @@ import time
 import numpy as np
 
 from . import basis as _basis
-from ...camera import camera_scale, estimate_weak_perspective, weak_perspective_project
+from ...camera import camera_scale, estimate_weak_perspective
 from ...skeleton import Skeleton
 from ...errors import InputError
 from ..base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
+from ..common import alternate, image_translations, normalise_2d, reprojection_rms
 
 __all__ = ["reconstruct_pca", "reconstruct_pca_periodic", "periodic_init", "periodic_coefficients"]
 
@@ -63,22 +64,8 @@ def _prepare(keypoints_2d, skeleton, confidence, basis, k=None):
     # a joint never observed is taken from the basis (its mean pose and base poses), like any missing one
     W, m = check_observations(keypoints_2d, skeleton, confidence, allow_unobserved=True)
     _basis.check_basis_skeleton(basis, skeleton)
-    mu = (W * m[..., None]).sum((0, 1)) / m.sum()
-    spread = np.sqrt(((W - mu) ** 2 * m[..., None]).sum() / m.sum())
-    if not spread > 0:
-        raise InputError("keypoints_2d: all visible keypoints coincide; nothing to reconstruct")
-    return basis, (W - mu) / spread, m, mu, spread
-
-
-def _translations(W, m, X, K):
-    """Optimal image translations ``(T, 2)`` of poses X through cameras K (visible joints)."""
-    w = m / np.maximum(m.sum(1, keepdims=True), 1e-12)
-    return np.einsum("tj,tjc->tc", w, W - weak_perspective_project(X, K))
-
-
-def _reproj_rms(W, m, X, K) -> float:
-    r = (weak_perspective_project(X, K, _translations(W, m, X, K)) - W) ** 2
-    return float(np.sqrt((r.sum(-1) * m).sum() / max(m.sum(), 1)))
+    Wn, mu, spread = normalise_2d(W, m)
+    return basis, Wn, m, mu, spread
 
 
 class _Linear:
@@ -191,24 +178,20 @@ def _coefficients_np(lin: _Linear, bones: _Bones, theta, beta: float, max_iter: 
 
 def _alternate_np(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose=False):
     """Algorithm 1 with the non-periodic coefficient step; returns ``(theta, K, history, objective)``."""
-    T = W.shape[0]
-    theta = np.zeros((T, basis.k))
-    X = basis.poses(theta)
+    theta = np.zeros((W.shape[0], basis.k))
     K, _ = estimate_weak_perspective(W, basis.mean, m, gamma=gamma)            # mean-pose start (Sec. 4.1.5)
-    history = [_reproj_rms(W, m, X, K) * spread]
-    objective = []
-    for it in range(1, iterations + 1):
+    history = [reprojection_rms(W, m, basis.poses(theta), K) * spread]
+    objective: list[float] = []
+
+    def coefficient_step(K):
+        nonlocal theta
         theta, f = _coefficients_np(_Linear(W, m, K, basis), bones, theta, beta)
         objective.append(f)
-        X = basis.poses(theta)
-        history.append(_reproj_rms(W, m, X, K) * spread)
-        K, _ = estimate_weak_perspective(W, X, m, init=K, gamma=gamma, iterations=4)
-        history.append(_reproj_rms(W, m, X, K) * spread)
-        if verbose:
-            print(f"pca iteration {it}: reprojection {history[-1]:.3f} px, objective {f:.3g}")
-        if it > 1 and abs(history[-3] - history[-1]) <= tol * history[-1] + 1e-6:
-            break
-    return theta, K, history, objective
+        return basis.poses(theta)
+
+    _, K, steps = alternate(W, m, K, coefficient_step, gamma=gamma, iterations=iterations, tol=tol, spread=spread,
+                            label="pca", verbose=verbose)
+    return theta, K, history + steps, objective
 
 
 def _check_basis_args(iterations, tol):
@@ -267,7 +250,7 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     theta, K, history, objective = _alternate_np(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose)
     X = basis.poses(theta)
     it = len(objective)
-    t = _translations(W, m, X, K)
+    t = image_translations(W, m, X, K)
     diag = {"method": "pca", "unobserved_joints": unobserved_joints(m, skeleton), "reprojection_px": history, "objective": objective, "iterations": it,
             "coefficients": theta.tolist(), "runtime_s": time.perf_counter() - t_start,
             "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
@@ -380,21 +363,21 @@ def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confi
     n_init = len(history)
     a, c, om = periodic_init(theta0, omega_max=omega_max)
     x = np.concatenate([a, c, om] + ([theta0.mean(0)] if offset else []))
-    objective = []
-    it = 0
-    for it in range(1, iterations + 1):
+    objective: list[float] = []
+    theta = theta0
+
+    def periodic_step(K):
+        nonlocal x, theta
         x, f = _periodic_fit(_Linear(W, m, K, basis), x, tc, k, offset)
         objective.append(f)
         ph = x[2 * k:3 * k] * tc[:, None]
         theta = x[:k] * np.sin(ph) + x[k:2 * k] * np.cos(ph) + (x[3 * k:] if offset else 0.0)
-        X = basis.poses(theta)
-        history.append(_reproj_rms(W, m, X, K) * spread)
-        K, _ = estimate_weak_perspective(W, X, m, init=K, gamma=gamma, iterations=4)
-        history.append(_reproj_rms(W, m, X, K) * spread)
-        if verbose:
-            print(f"pca-periodic iteration {it}: reprojection {history[-1]:.3f} px")
-        if it > 1 and abs(history[-3] - history[-1]) <= tol * history[-1] + 1e-6:
-            break
+        return basis.poses(theta)
+
+    X, K, steps = alternate(W, m, K, periodic_step, gamma=gamma, iterations=iterations, tol=tol, spread=spread,
+                            label="pca-periodic", verbose=verbose)
+    history += steps
+    it = len(objective)
     a, c, om = x[:k], x[k:2 * k], x[2 * k:3 * k]
     alpha = np.hypot(a, c)
     # a sin(w t') + c cos(w t') = alpha sin(w t' + p), p = atan2(c, a); t' = t - t0
@@ -403,7 +386,7 @@ def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confi
     neg = om < 0
     om, phi = np.where(neg, -om, om), np.where(neg, np.pi - phi, phi)
     phi = np.angle(np.exp(1j * phi))
-    t = _translations(W, m, X, K)
+    t = image_translations(W, m, X, K)
     diag = {"method": "pca-periodic", "unobserved_joints": unobserved_joints(m, skeleton), "reprojection_px": history, "init_steps": n_init, "objective": objective,
             "iterations": it,
             "alpha": alpha.tolist(), "omega": om.tolist(), "phi": phi.tolist(),

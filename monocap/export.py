@@ -141,7 +141,7 @@ def write_lift_outputs(out, stem: str, formats, *, res, world, poses_3d, npz_ext
     """Write ``formats`` (:data:`LIFT_FORMATS` but ``video``, which the pipeline renders) of one lifted
     person into the folder ``out`` as ``<stem>.<ext>``.
 
-    ``res``: the :class:`monocap.pipeline.LiftResult`; ``world (T, J, 3)``: metres, Y up, root
+    ``res``: the :class:`monocap.lifting.LiftResult`; ``world (T, J, 3)``: metres, Y up, root
     motion included, frames not lifted interpolated (``res.poses_cam`` is NaN there);
     ``poses_3d``: the npz's root-relative poses; ``npz_extra``: the npz's further arrays;
     ``status``: why each frame was not lifted (``ok`` where it was); ``status_out``: the same, with

@@ -314,7 +314,7 @@ def filter_sequence(x, fps: float, spec: FilterSpec, mask=None, refined: bool = 
 
 
 def filter_lift(spec: FilterSpec | None, fps: float, lift, kp):
-    """``lift(kp)`` (a :class:`monocap.pipeline.LiftResult`) with ``spec`` applied: to the 2D
+    """``lift(kp)`` (a :class:`monocap.lifting.LiftResult`) with ``spec`` applied: to the 2D
     keypoints of ``kp`` (a :class:`monocap.io.keypoints.Keypoints2D`, confidence as the mask) before
     lifting, or to the lifted root-relative poses after it (and after the temporal refinement);
     frames that were not lifted stay empty.  The result's ``diagnostics["filter"]`` says what was done.

@@ -33,330 +33,29 @@ Root motion: a weak-perspective camera gives the person's image position ``c_t``
 of view; ``--focal`` to set it) the root is at ``((c_t - pp) / s_t, f / s_t)`` in camera
 coordinates, ``pp`` = image centre.  Its depth is as good as the scale estimate (noisy for one
 frame; the refinement smooths it).
+
+The steps, each in its own module: :mod:`monocap.mode` (sequence or photos) and
+:mod:`monocap.inputs` (the 2D, detected or read), :mod:`monocap.tracking` (several people),
+:mod:`monocap.lifting` (one person's 2D -> 3D), :mod:`monocap.export` (the writers); this module runs
+them, one result per person, and writes the report.
 """
 from __future__ import annotations
 
 import json
 import logging
-import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .export import interpolate_frames
-from .io.keypoints import Keypoints2D
 from .errors import InputError
-from .methods.base import Reconstruction
-from .skeleton import convert, get_skeleton
+from .inputs import open_input
+from .lifting import LIFTERS, lift_keypoints
 
-__all__ = ["LiftResult", "detect_frames", "lift_keypoints", "run_lift", "read_input_keypoints"]
+__all__ = ["run_lift"]
 
 _log = logging.getLogger(__name__)
 _Y_UP = np.array([1.0, -1.0, -1.0])     # camera axes (y down, z away) -> x right, y up, z towards the camera
-_KEYPOINT_SUFFIXES = {".json", ".npz"}
-
-
-@dataclass
-class LiftResult:
-    skeleton: object
-    keypoints_2d: np.ndarray            # (T, 17, 2) h36m17, px
-    confidence: np.ndarray              # (T, 17)
-    poses_cam: np.ndarray               # (T, 17, 3) root-relative camera frame (y down), NaN where not lifted
-    scale: np.ndarray                   # (T,) px per metre
-    centre: np.ndarray                  # (T, 2) px, root image position
-    status: list[str]
-    method: str
-    refined: bool
-    timings: dict = field(default_factory=dict)
-    diagnostics: dict = field(default_factory=dict)
-
-    def filled_poses(self) -> np.ndarray:
-        """``poses_cam`` with frames that were not lifted interpolated from their neighbours."""
-        return interpolate_frames(self.poses_cam)
-
-
-def _detect_one(det, fr):
-    """coco17 points, confidence, the 33 raw landmarks, BlazePose's 33 world landmarks and an error
-    message (or None) of one frame."""
-    from .detect import blazepose_to_coco17
-    p, c, r33, w33 = np.zeros((17, 2)), np.zeros(17), np.full((33, 3), np.nan), np.full((33, 3), np.nan)
-    if fr.image is None:
-        return p, c, r33, w33, fr.error or "unreadable"
-    try:
-        out = det(fr.image)
-    except Exception as e:        # a detector failure on one frame must not stop the run
-        return p, c, r33, w33, f"detector error: {e}"
-    if out is None:
-        return p, c, r33, w33, "no person detected"
-    r33 = np.concatenate([out[0], out[1][:, None]], 1)
-    w33 = np.array(getattr(det, "last_world", w33), dtype=np.float64)
-    p, c = blazepose_to_coco17(out[0], out[1])
-    return p, c, r33, w33, None if (c > 0).sum() >= 2 else "fewer than 2 confident joints"
-
-
-def detect_frames(source, tracking: bool | None = None, progress: bool = True) -> tuple[Keypoints2D, float]:
-    """BlazePose on every frame of a :class:`monocap.io.media.FrameSource`.
-
-    Returns coco17 :class:`Keypoints2D` (failed frames have confidence 0 and a reason in ``failed``;
-    ``raw`` = the 33 BlazePose landmarks) and the detection time in seconds.
-    """
-    from .detect import BlazePoseDetector, detector_available, missing_mediapipe_message
-    if not detector_available():        # before the progress bar: the error is the only line
-        raise InputError(missing_mediapipe_message())
-    tracking = source.kind != "image" if tracking is None else tracking
-    P, C, names, failed, raw33, world33, sizes = [], [], [], {}, [], [], set()
-    try:
-        from tqdm import tqdm
-        bar = tqdm(total=len(source) or None, desc="detecting 2D", unit="frame", disable=not progress, file=sys.stderr)
-    except ImportError:     # pragma: no cover - tqdm is a dependency
-        bar = None
-    t0 = time.perf_counter()
-    interrupted = None
-    with BlazePoseDetector(tracking=tracking) as det:
-        try:
-            for fr in source:
-                p, c, r33, w33, err = _detect_one(det, fr)
-                if err:
-                    failed[fr.index] = err
-                if fr.image is not None:
-                    sizes.add(fr.image.shape[:2])
-                names.append(fr.name)
-                P.append(p)
-                C.append(c)
-                raw33.append(r33)
-                world33.append(w33)
-                if bar is not None:
-                    bar.update(1)
-        except KeyboardInterrupt:     # keep what was detected: those frames are lifted and written
-            n = min(len(P), len(C), len(names), len(raw33), len(world33))
-            P, C, names, raw33, world33 = P[:n], C[:n], names[:n], raw33[:n], world33[:n]
-            failed = {k: v for k, v in failed.items() if k < n}
-            interrupted = n
-    if bar is not None:
-        bar.close()
-    kp = Keypoints2D(np.array(P).reshape(-1, 17, 2), np.array(C).reshape(-1, 17), names, failed, str(source.path),
-                     "blazepose33")
-    kp.raw = np.array(raw33).reshape(-1, 33, 3)
-    kp.world = np.array(world33).reshape(-1, 33, 3)
-    kp.interrupted = interrupted
-    kp.image_sizes = sorted(sizes)
-    return kp, time.perf_counter() - t0
-
-
-def read_input_keypoints(path: Path) -> Keypoints2D:
-    """A keypoint file: OpenPose JSON (file or folder), COCO results JSON or a monocap npz."""
-    from .io.keypoints import read_keypoint_file
-    if path.suffix.lower() == ".npz":
-        from .io.npz import load_monocap_npz
-        d = load_monocap_npz(path)
-        if d["keypoints_2d"] is None:
-            raise InputError(f"{path}: no 'keypoints_2d' to lift")
-        W = d["keypoints_2d"]
-        C = d["confidence"] if d["confidence"] is not None else np.ones(W.shape[:2])
-        return Keypoints2D(W, C, [f"{t:06d}" for t in range(len(W))], {}, str(path), d["skeleton"].name,
-                           skeleton=d["skeleton"].name, fps=d["fps"])
-    return read_keypoint_file(path)
-
-
-#: ``--method`` values of ``monocap lift`` beyond :data:`monocap.methods.METHODS`
-PIPELINE_METHODS = ("auto", "blazepose")
-#: the single-frame learned lifters (refined over time for sequences, fitted to their 2D for photos)
-LIFTERS = ("repnet", "supervised")
-#: Sequence methods whose result ``refine`` (default on) fits to the person: their own bone lengths, a tie to
-#: the 2D as strong as its noise allows (:func:`monocap.refine.fit_person`).  `monocap bench unseen` (CMU
-#: walks of subjects the basis never saw, mean over 25 subjects): pca 40.8 -> 30.0 mm clean, 44.8 -> 36.8
-#: at 5 % noise; KCS 37.2 -> 36.5 clean, 51.8 -> 46.9 at 5 % noise
-PERSON_FIT_METHODS = ("pca", "pca-periodic", "pca-auto", "kcs")
-#: what ``--method auto`` lifts with: the lifter the benchmarks show best (README, "Which lifter"):
-#: Human3.6M S9/S11 PA-MPJPE 60.0 (supervised) vs 79.8 mm (RepNet), CMU simulated cameras 90.6 vs
-#: 93.1 mm, LSP label reprojection 0.17 vs 0.16 torso lengths (docs/bench_lsp.md)
-AUTO_LIFTER = "supervised"
-
-
-def _blazepose_reconstruction(kp: Keypoints2D, good: np.ndarray, W: np.ndarray, m: np.ndarray, sk) -> Reconstruction:
-    """BlazePose's own 3D (``pose_world_landmarks`` of the same detection call) as a baseline method,
-    on h36m17 by the 2D's joint map, with the least-squares weak-perspective camera to the 2D."""
-    from .camera import estimate_weak_perspective
-    from .detect import blazepose_world_to_h36m17
-    if kp.world is None:
-        raise InputError(f"{kp.source}: --method blazepose needs BlazePose detections (an image, a folder of images "
-                         f"or a video), not a keypoint file")
-    X = blazepose_world_to_h36m17(kp.world[good])
-    ok = np.isfinite(X).all((1, 2))
-    if not ok.all():
-        raise InputError(f"{kp.source}: BlazePose gave no 3D landmarks for {int((~ok).sum())} detected frame(s)")
-    t0 = time.perf_counter()
-    K, t = estimate_weak_perspective(W[good], X, m[good])
-    return Reconstruction(X, K, t, sk, {"method": "blazepose", "model": "MediaPipe BlazePose full, pose_world_landmarks",
-                                        "runtime_s": time.perf_counter() - t0})
-
-
-def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine: bool | None = None,
-                   refine_config=None, method_options: dict | None = None, fit_2d: bool = False,
-                   fit_2d_config=None) -> LiftResult:
-    """Lift one person's 2D keypoints (any built-in skeleton with a map to h36m17) to h36m17 3D.
-
-    ``refine``: temporal refinement of per-frame RepNet (None: on for >= 3 frames); ``fit_2d``:
-    the single-image refinement of each RepNet pose towards its own 2D
-    (:mod:`monocap.repnet.fit2d`), for photos where no temporal constraint applies.
-    """
-    from .methods import METHODS
-    sk = get_skeleton("h36m17")
-    if kp.skeleton == "h36m17":
-        W, m = np.asarray(kp.keypoints_2d, float), np.asarray(kp.confidence, float)
-    else:
-        try:
-            W, m = convert(kp.keypoints_2d, kp.skeleton, "h36m17", kp.confidence)
-        except KeyError as e:
-            raise InputError(f"{kp.source}: keypoints on {kp.skeleton!r} cannot be lifted: {e.args[0]}") from None
-    T = len(W)
-    status = ["ok"] * T
-    for t, why in kp.failed.items():
-        status[t] = why
-    good = np.array([(m[t] > 0).sum() >= 2 and status[t] == "ok" for t in range(T)])
-    for t in np.flatnonzero(~good):
-        if status[t] == "ok":
-            status[t] = "fewer than 2 visible joints"
-    if not good.any():
-        raise InputError(f"{kp.source}: no frame with a person to lift ({T} frame(s); "
-                         f"{', '.join(sorted(set(status)))})")
-    if method == "auto":
-        method = AUTO_LIFTER
-    if method not in METHODS and method not in PIPELINE_METHODS:
-        raise InputError(f"unknown method {method!r}; choose from {', '.join(PIPELINE_METHODS)}, "
-                         f"{', '.join(sorted(METHODS))}")
-    if refine is None:
-        refine = method in (*LIFTERS, *PERSON_FIT_METHODS) and good.sum() >= 3
-    timings = {}
-    t0 = time.perf_counter()
-    Wg, mg = W[good], m[good]
-    kwargs = dict(method_options or {})
-    if method in LIFTERS and model:
-        kwargs["model"] = model
-    if method not in (*LIFTERS, "blazepose") and good.sum() < 2:
-        raise InputError(f"--method {method} needs a sequence (at least 2 frames with a person); use repnet")
-    if method == "blazepose":
-        rec = _blazepose_reconstruction(kp, good, W, m, sk)
-    else:
-        rec = METHODS[method](Wg, sk, mg, **kwargs)
-    timings["lift_s"] = time.perf_counter() - t0
-    if rec.skeleton.joints != sk.joints:
-        raise InputError(f"method {method} returned {rec.skeleton.name!r}, expected h36m17")
-    diag = {"method": method, "reprojection_px": rec.diagnostics.get("reprojection_px")}
-    never = [sk.joints[j] for j in np.flatnonzero((mg > 0).sum(0) == 0)]
-    if never:                          # filled from the method's prior; their confidence stays 0
-        diag["unobserved_joints"] = never
-    if rec.diagnostics.get("model"):
-        diag["model"] = str(rec.diagnostics["model"])
-    if fit_2d and method in LIFTERS:
-        t0 = time.perf_counter()
-        from .repnet.fit2d import fit_reconstruction
-        rec = fit_reconstruction(rec, Wg, mg, fit_2d_config)
-        timings["fit_2d_s"] = time.perf_counter() - t0
-        diag["fit_2d"] = True
-    Xc = rec.poses_camera
-    Xc = Xc - Xc[:, sk.root:sk.root + 1]
-    from .camera import camera_scale
-    s, c = camera_scale(rec.cameras), np.asarray(rec.translations, float)
-    refined = False
-    if refine and good.sum() >= 3 and method != "blazepose":
-        from .refine import refine_sequence
-        t0 = time.perf_counter()
-        # the frames without a person are gaps: refine the lifted frames as one sequence
-        if refine_config is None and method in PERSON_FIT_METHODS:
-            from .refine import fit_person
-            ref = fit_person(Wg, sk, rec, mg)
-        else:
-            ref = refine_sequence(Wg, sk, rec, mg, refine_config)
-        timings["refine_s"] = time.perf_counter() - t0
-        Xc, s, c = ref.poses_3d, camera_scale(ref.cameras), ref.translations
-        diag["mirrored_frames"] = ref.diagnostics["mirrored_frames"]
-        refined = True
-    full = np.full((T, sk.num_joints, 3), np.nan)
-    full[good] = Xc
-    S, Cc = np.full(T, np.nan), np.full((T, 2), np.nan)
-    S[good], Cc[good] = s, c
-    return LiftResult(sk, W, m, full, S, Cc, status, method, refined, timings, diag)
-
-
-def _numbered(names) -> bool:
-    """True when every name is one common prefix + a frame number (``frame_0001.png``, ``000123.jpg``)."""
-    import re
-    parts = [re.fullmatch(r"(.*?)(\d+)", Path(n).stem) for n in names]
-    return bool(parts) and all(parts) and len({p.group(1) for p in parts}) == 1 and \
-        len({int(p.group(2)) for p in parts}) == len(parts)
-
-
-def _sample_sizes(files, n: int = 5) -> set:
-    """The distinct image sizes of up to ``n`` files spread over ``files`` (decoded with OpenCV)."""
-    from .io.media import require_cv2
-    cv2 = require_cv2()
-    idx = sorted({round(i * (len(files) - 1) / max(n - 1, 1)) for i in range(min(n, len(files)))})
-    sizes = set()
-    for i in idx:
-        img = cv2.imread(str(files[i]), cv2.IMREAD_UNCHANGED)
-        if img is not None:
-            sizes.add(img.shape[:2])
-    return sizes
-
-
-def choose_mode(kind: str, files=(), forced: str = "auto") -> tuple[str, str]:
-    """``("sequence" | "photos", why)`` for an input of ``kind`` (``video``, ``keypoints``, ``image``,
-    ``images`` = a folder, ``photos`` = image files given one by one).
-
-    A sequence is tracked by the detector and refined over time; photos are detected and lifted one
-    by one (no tracking, no smoothing across them).  A folder of images is a sequence when its files
-    are numbered frames (one prefix + a number) of one size, else photos.  ``forced`` overrides.
-    """
-    if forced in ("sequence", "photos"):
-        return forced, f"--mode {forced}"
-    if forced != "auto":
-        raise InputError(f"--mode must be auto, sequence or photos, got {forced!r}")
-    if kind == "video":
-        return "sequence", "a video"
-    if kind == "keypoints":
-        return "sequence", "a keypoint file: its frames are taken as one sequence (--mode photos for unrelated images)"
-    if kind == "image":
-        return "photos", "one image"
-    if kind == "photos":
-        return "photos", f"{len(files)} image files given one by one"
-    if not _numbered([f.name for f in files]):
-        return "photos", "a folder of images whose names are not numbered frames (--mode sequence to track them)"
-    sizes = _sample_sizes(files)
-    if len(sizes) > 1:
-        return "photos", "a folder of numbered images of different sizes, so not frames of one video"
-    return "sequence", "a folder of numbered frames of one size (--mode photos if they are unrelated photos)"
-
-
-def _open_input(inputs: list[Path], mode: str, tracking, progress: bool):
-    """Read or detect the 2D of ``inputs``: ``(kp, kind, frame source or None, detect seconds, mode, why)``."""
-    from .io.media import IMAGE_EXTENSIONS, FrameSource, open_frames
-    if len(inputs) > 1:
-        bad = [str(p) for p in inputs if not (p.is_file() and p.suffix.lower() in IMAGE_EXTENSIONS)]
-        if bad:
-            raise InputError(f"several inputs must all be image files; not one: {bad[0]}"
-                             + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""))
-        src = FrameSource(inputs[0].parent, "images", list(inputs))
-        kind = "photos"
-    else:
-        inp = inputs[0]
-        is_keypoints = (inp.is_file() and inp.suffix.lower() in _KEYPOINT_SUFFIXES) or (
-            inp.is_dir() and any(inp.glob("*.json")) and not any(p.suffix.lower() in {".jpg", ".png", ".jpeg"}
-                                                                 for p in inp.iterdir()))
-        if is_keypoints:
-            mode, why = choose_mode("keypoints", forced=mode)
-            return read_input_keypoints(inp), "keypoints", None, None, mode, why
-        src = open_frames(inp)
-        kind = src.kind
-    mode, why = choose_mode(kind, getattr(src, "files", []), mode)
-    if tracking is None:
-        tracking = mode == "sequence"
-    kp, dt = detect_frames(src, tracking=tracking, progress=progress)
-    if mode == "sequence" and why.startswith("a folder") and len(kp.image_sizes or ()) > 1:
-        mode, why = "photos", "a folder of numbered images of different sizes, so not frames of one video"
-    return kp, kind, src, dt, mode, why
 
 
 def _output_stem(inputs: list[Path]) -> str:
@@ -373,7 +72,7 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
     """The whole ``monocap lift`` (see module doc).  Returns the report dict (also in report.json).
 
     ``input_path``: one path (image, folder, video, keypoint file) or a list of image files (a
-    photo set).  ``mode``: ``auto`` | ``sequence`` | ``photos`` (:func:`choose_mode`); photos are
+    photo set).  ``mode``: ``auto`` | ``sequence`` | ``photos`` (:func:`monocap.mode.choose_mode`); photos are
     lifted one by one: no tracking, no temporal refinement, no BVH (unrelated poses are no motion),
     one render PNG per photo.  ``fit_2d``: the per-image refinement towards the 2D
     (:mod:`monocap.repnet.fit2d`); None = on for photos with RepNet.  ``formats``: the outputs to
@@ -403,7 +102,7 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
     try:
         t_start = time.perf_counter()
         timings: dict = {}
-        kp, kind, src, dt, mode, why = _open_input(inputs, mode, tracking, progress)
+        kp, kind, src, dt, mode, why = open_input(inputs, mode, tracking, progress)
         if dt is not None:
             timings["detect_s"] = dt
         log(f"{', '.join(map(str, inputs[:3]))}{' ...' if len(inputs) > 3 else ''}: lifted as "

@@ -96,7 +96,7 @@ def test_lift_openpose_folder_end_to_end(tmp_path, capsys):
     m = read_bvh(out / "op.bvh", scale=0.01, include_end_sites=False)
     assert m.poses_3d.shape == (30, 17, 3)
     from monocap.kinematics import floor_height
-    from monocap.pipeline import interpolate_frames as _interpolate
+    from monocap.export import interpolate_frames as _interpolate
     from monocap.skeleton import get_skeleton
     fit = fit_kinematics(_interpolate(world), get_skeleton("h36m17"))
     on_floor = fit.positions - np.array([0.0, floor_height(fit.positions, fit.skeleton), 0.0])
@@ -204,7 +204,7 @@ def test_interrupted_detection_keeps_the_frames_so_far(monkeypatch):
     """Ctrl-C in a long detection: the frames detected so far come back (and are then lifted)."""
     import monocap.detect as detect
     from monocap.io.media import Frame
-    from monocap.pipeline import detect_frames
+    from monocap.inputs import detect_frames
     FakeDetector = _fake_blazepose(lambda image: image.mean() >= 10)
 
     class Source:
@@ -227,7 +227,7 @@ def test_interrupted_detection_keeps_the_frames_so_far(monkeypatch):
 
 def test_csv_cells_from_the_input_are_not_formulas(tmp_path):
     from monocap.export import write_csv as _write_csv
-    from monocap.pipeline import LiftResult
+    from monocap.lifting import LiftResult
     from monocap.skeleton import get_skeleton
     sk = get_skeleton("h36m17")
     T = 6
@@ -372,7 +372,7 @@ def test_interrupted_render_leaves_no_file(tmp_path):
 # ----------------------------------------------------------------------------- photo sets and sequences
 @pytest.mark.skipif(cv2 is None, reason="needs OpenCV (the detect extra)")
 def test_choose_mode(tmp_path):
-    from monocap.pipeline import choose_mode
+    from monocap.mode import choose_mode
     frames, photos = tmp_path / "frames", tmp_path / "photos"
     frames.mkdir()
     photos.mkdir()

@@ -1,6 +1,6 @@
 """``monocap batch`` on the command line, and the choice of engine: the local pool of
 :mod:`monocap.batch` or Ray (:mod:`monocap.batch_ray`).  Kept apart from both so that the engines
-import the per-item code of :mod:`monocap.batch` and nothing imports back."""
+import the per-item code of :mod:`monocap.batch.worker` and nothing imports back."""
 from __future__ import annotations
 
 import logging

@@ -5,8 +5,8 @@ this engine is used.  ``--ray-address`` (or ``$RAY_ADDRESS``) connects to a runn
 (``ray start --head`` on one machine, ``ray start --address HEAD:6379`` on the others); without
 either, a local Ray instance with ``--workers`` CPUs is started and stopped again.
 
-Each worker is an actor (one CPU) that loads the models once (:func:`monocap.batch.init_worker`)
-and lifts one item per call (:func:`monocap.batch.process_item`), so a bad input comes back as a
+Each worker is an actor (one CPU) that loads the models once (:func:`monocap.batch.worker.init_worker`)
+and lifts one item per call (:func:`monocap.batch.worker.process_item`), so a bad input comes back as a
 ``failed`` record like on the local pool.  The driver keeps every actor busy, giving the next item
 to whichever finishes first, and writes the ledger.  An actor whose process dies (killed, out of
 memory, its node lost) is restarted by Ray, on another node if its own is gone, and the call is
@@ -20,7 +20,8 @@ import os
 from collections import deque
 from typing import Callable, Sequence
 
-from .batch import Item, failed_record, init_worker, one_line_error, process_item
+from .batch.items import Item
+from .batch.worker import failed_record, init_worker, one_line_error, process_item
 from .errors import InputError
 
 __all__ = ["RayEngine", "require_ray"]
@@ -45,7 +46,7 @@ class _LiftWorker:
         init_worker(job)
 
     def ready(self) -> str:
-        from .batch import worker_id
+        from .batch.worker import worker_id
         return worker_id()
 
     def run(self, item: dict) -> dict:

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from monocap.batch_cli import make_engine  # noqa: E402
-from monocap.batch import (LEDGER_NAME, Ledger, LocalEngine, _clean_leftovers, assign_stems, discover_items,
-                           is_complete, process_item, run_batch)
+from monocap.batch import (LEDGER_NAME, Ledger, LocalEngine, assign_stems, discover_items, is_complete,
+                           process_item, run_batch)
+from monocap.batch.folders import clean_leftovers
 from monocap.cli import main
 from monocap.data import demo_walk
 from monocap.errors import InputError
@@ -179,7 +180,7 @@ def test_ledger_torn_last_line_and_leftovers(tmp_path):
     (tmp_path / ".walk.batch-tmp-123").mkdir()
     (tmp_path / ".run.batch-old-55").mkdir()
     (tmp_path / ".run.batch-old-55" / "report.json").write_text("{}")
-    _clean_leftovers(tmp_path)
+    clean_leftovers(tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == [LEDGER_NAME, "run"]
     assert not is_complete({"status": "ok", "options": _options(), "outputs": {"report": "run/report.json"}},
                            tmp_path, _options(method="repnet"))

@@ -129,13 +129,13 @@ def test_photos_get_no_motion_files(tmp_path):
 
 
 def test_batch_passes_formats_and_keeps_old_ledgers_valid():
-    from monocap.batch import _run_lift_kwargs, lift_options
+    from monocap.batch.options import lift_options, run_lift_kwargs
     from monocap.cliargs import add_lift_options
     p = argparse.ArgumentParser()
     add_lift_options(p)
     opts = lift_options(p.parse_args(["--method", "kcs", "--formats", "trc,json"]))
-    assert opts["formats"] == ["json", "trc"] and _run_lift_kwargs(opts)["formats"] == ["json", "trc"]
+    assert opts["formats"] == ["json", "trc"] and run_lift_kwargs(opts)["formats"] == ["json", "trc"]
     plain = lift_options(p.parse_args(["--method", "kcs"]))
-    assert "formats" not in plain and _run_lift_kwargs(plain)["formats"] is None     # the ledger's options as before
+    assert "formats" not in plain and run_lift_kwargs(plain)["formats"] is None     # the ledger's options as before
     with pytest.raises(SystemExit):
         p.parse_args(["--formats", "gltf"])

@@ -41,10 +41,8 @@ from ..skeleton import (
     poses_from_bones,
 )
 from .common import Sequence3D, cmu_walk35, machine_line, print_table, require_data
+from .thesis import MARTINEZ_P1, MARTINEZ_P2
 
-#: Thesis Tables 5.1 / 5.2 rows of Martinez et al. [51] (supervised, SH detections), per action + average.
-MARTINEZ_P1 = (53.3, 60.8, 62.9, 62.7, 86.4, 82.4, 57.8, 58.7, 81.9, 99.8, 69.1, 63.9, 50.9, 67.1, 54.8, 67.5)
-MARTINEZ_P2 = (44.8, 52.0, 44.4, 50.5, 61.7, 59.4, 45.1, 41.9, 66.3, 77.6, 54.0, 58.8, 35.9, 49.0, 40.7, 52.1)
 #: CMU columns, in print order.
 GROUPS = ("walk35", "walk (other subjects)", "run/jog", "jump", "jump 13_11")
 NOISE_PX = 5.0

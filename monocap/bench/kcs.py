@@ -32,17 +32,11 @@ from ..simulate import corrupt_keypoints, simulate_observations
 from ..skeleton import get_skeleton
 from .common import (cmu_jump_13_11, cmu_walk35, group_mean, h36m_test_sequences, machine_line, parallel_map, pick,
                      print_runtime, print_table)
+from .thesis import TABLE_4_2
 
-#: Thesis Table 4.2 (3D error = PA-MPJPE, mm).
-THESIS_KCS = {"walk35": 18.94, "jump": 36.50, "h36m walk": 74.44, "h36m dir.": 80.83,
-              "h36m pose": 109.28, "h36m photo": 101.76, "h36m mean": 91.58}
-THESIS_41 = {"walk35": 11.22, "jump": 45.49, "h36m walk": 71.54, "h36m dir.": 110.36, "h36m pose": 135.87,
-             "h36m photo": 124.52, "h36m mean": 110.57}
-#: Thesis Table 4.2 rows of the prior-free baselines [2] (Akhter et al.) and [26] (Gotardo & Martinez).
-THESIS_AKHTER = {"walk35": 228.68, "jump": 210.14, "h36m walk": 86.76, "h36m dir.": 130.43,
-                 "h36m pose": 121.33, "h36m photo": 145.44, "h36m mean": 120.99}
-THESIS_GOTARDO = {"walk35": 264.75, "jump": 186.70, "h36m walk": 66.70, "h36m dir.": 121.40,
-                  "h36m pose": 120.56, "h36m photo": 136.30, "h36m mean": 111.24}
+#: Thesis Table 4.2 (3D error = PA-MPJPE, mm): KCS, 4.1 and the prior-free baselines [2] (Akhter
+#: et al.) and [26] (Gotardo & Martinez).
+THESIS_KCS, THESIS_41, THESIS_AKHTER, THESIS_GOTARDO = (TABLE_4_2[k] for k in ("KCS", "4.1", "[2]", "[26]"))
 COLUMNS = ["walk35", "jump", "h36m walk", "h36m dir.", "h36m pose", "h36m photo", "h36m mean"]
 
 METHODS = {

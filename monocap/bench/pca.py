@@ -49,10 +49,11 @@ from ..simulate import simulate_observations
 from ..skeleton import convert, get_skeleton
 from .common import (cmu_jump_13_11, cmu_walk35, group_mean, machine_line, parallel_map, pick, print_runtime,
                      print_table, require_data, subject_walks)
+from .thesis import TABLE_4_1, TABLE_4_1_NRSFM, TABLE_4_2
 
-#: Thesis Table 4.2 (3D error = PA-MPJPE, mm), row "4.1".
-THESIS_41 = {"walk35": 11.22, "jump": 45.49}
 COLUMNS = ["walk35", "jump"]
+#: Thesis Table 4.2 (3D error = PA-MPJPE, mm), row "4.1".
+THESIS_41 = {c: TABLE_4_2["4.1"][c] for c in COLUMNS}
 K = 6
 CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(noise_pct=0.0, occlusion=0.1),
               "noise 5%": dict(noise_pct=5.0, occlusion=0.0),
@@ -96,8 +97,7 @@ def _task(item):
 
 
 H36M_COLUMNS = ["h36m walk", "h36m dir.", "h36m pose", "h36m photo"]
-THESIS_41_H36M = {"h36m walk": 71.54, "h36m dir.": 110.36, "h36m pose": 135.87, "h36m photo": 124.52,
-                  "h36m mean": 110.57}
+THESIS_41_H36M = {c: TABLE_4_2["4.1"][c] for c in H36M_COLUMNS + ["h36m mean"]}
 # Z-up world (Human3.6M) -> the Y-up frame of the bases: (x, y, z) -> (x, z, -y)
 _Z_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
@@ -211,14 +211,9 @@ def sweep(walks, jumps, paths: int, workers, plot_dir=None) -> None:
             print(f"plot: {out}\n")
 
 
-#: Thesis Table 4.1 (e, Eq. 4.26, cm; CMU columns; None = "-").
-THESIS_TABLE41 = {"periodic": {"walk": 0.784, "run": 0.968, "jump": None},
-                  "np (beta=0)": {"walk": 0.295, "run": 0.661, "jump": 1.226},
-                  "best": {"walk": 0.183, "run": 0.523, "jump": 1.090},
-                  "np all": {"walk": 0.334, "run": 2.805, "jump": 1.313}}
-#: Thesis Table 4.1 rows of the prior-free methods [10] (Bregler et al.) and [26] (Gotardo & Martinez).
-THESIS_TABLE41_NRSFM = {"[10]": {"walk": 4.557, "run": 10.821, "jump": 8.531},
-                        "[26]": {"walk": 16.359, "run": 11.395, "jump": 17.139}}
+#: Thesis Table 4.1 (e, Eq. 4.26, cm; CMU columns; None = "-") and its rows of the prior-free
+#: methods [10] (Bregler et al.) and [26] (Gotardo & Martinez).
+THESIS_TABLE41, THESIS_TABLE41_NRSFM = TABLE_4_1, TABLE_4_1_NRSFM
 #: monocap rows beside them: (label, thesis row or None, method)
 TABLE41_NRSFM = (("[10] Bregler 2000, K=3 (monocap)", "[10]", reconstruct_bregler),
                  ("[2] Akhter DCT (monocap)", None, reconstruct_akhter_dct),

@@ -19,40 +19,15 @@ from ..cliargs import OneLineParser, non_negative_count
 from ..metrics import mpjpe, pa_mpjpe, pck3d, symmetry_error
 from ..skeleton import get_skeleton
 from .common import machine_line, print_table, require_data
+from .thesis import H36M_ACTIONS, TABLE_5_1_5_2_5_6, TABLE_5_3, TABLE_5_5_5_6_SYMMETRY
 
-#: Thesis column order of Tables 5.1/5.2/5.6.
-TH_ACTIONS = ("Directions", "Discussion", "Eating", "Greeting", "Phoning", "Photo", "Posing", "Purchases",
-              "Sitting", "SittingDown", "Smoking", "Waiting", "Walking", "WalkDog", "WalkTogether")
+#: Thesis column order of Tables 5.1/5.2/5.6, the short names of the printed columns.
+TH_ACTIONS = H36M_ACTIONS
 _SHORT = ("Dir.", "Disc.", "Eat", "Greet", "Phone", "Photo", "Pose", "Purch.", "Sit", "SitD", "Smoke", "Wait",
           "Walk", "WalkD", "WalkT")
-
-
-def _t(vals, avg):
-    return dict(zip(TH_ACTIONS, vals)) | {"Avg.": avg}
-
-
-THESIS = {
-    "5.2 RepNet": _t([53.0, 58.3, 59.6, 66.5, 72.8, 71.0, 56.7, 69.6, 78.3, 95.2, 66.6, 58.5, 63.2, 57.5, 49.9], 65.1),
-    "5.2 RepNet-noKCS": _t([63.1, 67.4, 71.5, 78.5, 85.9, 82.6, 70.8, 82.7, 92.2, 116.6, 77.6, 72.2, 65.3, 73.2, 69.6],
-                           77.9),
-    "5.2 RepNet+2DGT": _t([33.6, 38.8, 32.6, 37.5, 36.0, 44.1, 37.8, 34.9, 39.2, 52.0, 37.5, 39.8, 34.1, 40.3, 34.9],
-                          38.2),
-    "5.1 RepNet": _t([77.5, 85.2, 82.7, 93.8, 93.9, 101.0, 82.9, 102.6, 100.5, 125.8, 88.0, 84.8, 72.6, 78.8, 79.0],
-                     89.9),
-    "5.1 RepNet+2DGT": _t([50.0, 53.5, 44.7, 51.6, 49.0, 58.7, 48.8, 51.3, 51.1, 66.0, 46.6, 50.6, 42.5, 38.8, 60.4],
-                          50.9),
-    "5.6 +N(0,5)": _t([54.0, 56.8, 52.7, 56.5, 54.4, 59.7, 55.7, 54.1, 56.3, 68.5, 56.1, 58.7, 57.6, 56.7, 55.3], 56.9),
-    "5.6 +N(0,10)": _t([70.4, 72.2, 72.8, 75.1, 70.2, 84.1, 68.4, 89.3, 74.0, 94.1, 68.3, 74.3, 67.7, 73.5, 70.0],
-                       74.9),
-    "5.6 +N(0,15)": _t([86.3, 88.0, 87.5, 89.9, 84.0, 98.1, 84.0, 104.2, 87.4, 107.7, 82.3, 89.3, 85.1, 89.0, 86.0],
-                       89.9),
-    "5.6 +N(0,20)": _t([101.6, 103.0, 101.6, 104.5, 97.5, 112.2, 99.3, 118.1, 100.9, 121.5, 95.9, 104.0, 101.6, 104.7,
-                        102.3], 104.6),
-}
-#: Table 5.3 (mean, median, PCK3D) and the symmetry columns of Tables 5.5/5.6 (mean, std, max).
-THESIS_53 = {"SH": (65.1, 60.0, 93.0), "GT": (38.2, 36.0, 98.6)}
-THESIS_SYM = {"KCS": (8.2, 3.8, 20.5), "noKCS": (31.9, 9.3, 61.3), "GT": (6.2, 3.7, 20.8), 5: (9.6, 4.0, 25.0),
-              10: (13.0, 3.8, 24.2), 15: (17.6, 4.2, 32.1), 20: (22.7, 4.5, 37.5)}
+#: Thesis Tables 5.1/5.2/5.6 per action; Table 5.3 (mean, median, PCK3D) and the symmetry columns of
+#: Tables 5.5/5.6 (mean, std, max).
+THESIS, THESIS_53, THESIS_SYM = TABLE_5_1_5_2_5_6, TABLE_5_3, TABLE_5_5_5_6_SYMMETRY
 #: S9 sequences whose ground truth is misaligned with the video (h36m/README.md).
 BAD_S9 = ("Greeting", "SittingDown 1", "Waiting 1")
 

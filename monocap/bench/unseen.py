@@ -41,9 +41,10 @@ from ..refine import fit_person
 from ..simulate import simulate_observations
 from ..skeleton import get_skeleton
 from .common import machine_line, parallel_map, pick, print_table, subject_walks
+from .thesis import TABLE_4_2
 
 #: Thesis Table 4.2, walk35 (in-subject: bases from subject 35's other walks).
-THESIS_WALK35 = {"4.1": 11.22, "KCS": 18.94}
+THESIS_WALK35 = {k: TABLE_4_2[k]["walk35"] for k in ("4.1", "KCS")}
 #: The subjects the person fit's weights were chosen on.
 TUNING_SUBJECTS = ("02", "07", "08", "133")
 CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(noise_pct=0.0, occlusion=0.1),

@@ -8,7 +8,7 @@ Inputs are written to a temporary folder (no shared data needed):
   ``--seed + k``), lifted with KCS and with RepNet (``--method repnet``: RepNet + refinement);
   ``--render none``, as for a keypoint archive with no images to draw on;
 * ``videos``: ``--videos`` clips of ``--video-frames`` frames at 320x256 made from the embedded test
-  photo (tests/data/astronaut_256.jpg, the person sliding across the frame, each clip its own
+  photo (``--photo``, default tests/data/astronaut_256.jpg, the person sliding across the frame, each clip its own
   start), with every default of ``monocap lift`` (BlazePose, ``--method auto``, refinement, all
   exports, the MP4).
 
@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import json
 import os
-import shlex
 import sys
 import tempfile
 import time
@@ -37,10 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cliargs import OneLineParser, count, non_negative_count
-from .common import machine_line, print_table
-
-FIXTURE = Path(__file__).resolve().parents[2] / "tests" / "data" / "astronaut_256.jpg"
-
+from .common import DEFAULT_PHOTO, add_photo_option, command_line, print_preamble, print_table, read_photo
 
 def _options(method: str, render: str) -> dict:
     return {"method": method, "model": None, "basis": None, "mode": "auto", "refine": "auto", "fit_2d": "auto",
@@ -65,12 +61,10 @@ def make_keypoint_files(folder: Path, n: int, frames: int, seed: int = 0) -> lis
     return out
 
 
-def make_videos(folder: Path, n: int, frames: int) -> list[Path]:
-    """``n`` 320x256 mp4 clips of the test photo sliding across the frame (clip ``k`` starts at ``k``)."""
+def make_videos(folder: Path, n: int, frames: int, photo: Path = DEFAULT_PHOTO) -> list[Path]:
+    """``n`` 320x256 mp4 clips of the 256x256 ``photo`` sliding across the frame (clip ``k`` starts at ``k``)."""
     import cv2
-    src = cv2.imread(str(FIXTURE))
-    if src is None:
-        raise SystemExit(f"{FIXTURE}: the test photo is missing (run from a source checkout)")
+    src = cv2.resize(read_photo(photo), (256, 256))
     folder.mkdir(parents=True, exist_ok=True)
     out = []
     for k in range(n):
@@ -166,7 +160,8 @@ def _loadavg() -> str:
         return "?"
 
 
-def run(argv: list[str] | None = None) -> int:
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench batch``."""
     ap = OneLineParser(prog="monocap bench batch", description=__doc__.splitlines()[0])
     ap.add_argument("--items", type=count, default=50, help="keypoint files (default 50)")
     ap.add_argument("--frames", type=count, default=300, help="frames per keypoint file (default 300)")
@@ -181,6 +176,12 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--workloads", default="kcs,repnet,videos", help="comma list of kcs, repnet, videos (default all)")
     ap.add_argument("--repeat", type=count, default=1, help="runs of each configuration, the fastest kept (default 1)")
     ap.add_argument("--quick", action="store_true", help="10 files of 100 frames, 4 clips of 10 frames, 20 memory items")
+    add_photo_option(ap)
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    ap = build_parser()
     args = ap.parse_args(argv)
     if args.quick:
         args.items, args.frames, args.videos, args.video_frames, args.memory_items = 10, 100, min(args.videos, 4), 10, 20
@@ -204,10 +205,9 @@ def run(argv: list[str] | None = None) -> int:
             return 2
     from ..detect import detector_available
     videos = args.videos if detector_available() else 0
-    cmd = "monocap bench batch " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
-    print(f"# monocap bench batch\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths {args.seed}..{args.seed + args.items - 1}  \n"
-          f"{machine_line()}  \nstarted {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average "
-          f"{_loadavg()}\n", flush=True)
+    cmd = command_line("batch", argv)
+    print_preamble("monocap bench batch", cmd, f"camera paths {args.seed}..{args.seed + args.items - 1}",
+                   [f"started {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average {_loadavg()}"])
     if not videos and args.videos:
         print("videos: skipped (no mediapipe: pip install 'monocap[detect]')\n")
     rows, results = [], {}
@@ -220,7 +220,7 @@ def run(argv: list[str] | None = None) -> int:
                 work.append((f"{args.items} keypoint files x {args.frames} frames, {name}", kp, _options(method, "none")))
         if videos and "videos" in loads:
             work.append((f"{videos} videos x {args.video_frames} frames, all outputs",
-                         make_videos(tmp / "videos", videos, args.video_frames), _options("auto", "auto")))
+                         make_videos(tmp / "videos", videos, args.video_frames, args.photo), _options("auto", "auto")))
         k = 0
         for label, inputs, opts in work:
             for w in workers:

@@ -1,6 +1,6 @@
 """Motion classification on a spliced walk + jump + walk sequence (thesis Sec. 4.1.6.9).
 
-    python -m monocap.bench.classify [--seeds 0] [--window 10] [--threshold X]
+    monocap bench classify [--seeds 0] [--window 10] [--threshold X]
 
 Splice (PROTOCOLS.md data, 30 Hz, h36m17): the embedded walk 35_01 (``monocap.data.demo_walk``),
 the forward jump 13_11 (cmu/positions/train/jumping/jumping_1.npz, [::4]) and the walk
@@ -14,8 +14,6 @@ the periodic and non-periodic models on the whole splice.
 """
 from __future__ import annotations
 
-import argparse
-import shlex
 import sys
 
 import numpy as np
@@ -24,6 +22,8 @@ from ..cliargs import number, positive
 from ..basis import _hip_pair
 from ..geometry import rotation_y
 from ..skeleton import Skeleton
+from ..cliargs import OneLineParser
+from .common import command_line
 
 __all__ = ["splice", "cmu_splice", "run"]
 
@@ -78,20 +78,25 @@ def cmu_splice() -> tuple[np.ndarray, list[tuple[int, int]], list[str]]:
     return P, ranges, ["walk 35_01", "jump 13_11", "walk 35_02"]
 
 
-def run(argv: list[str] | None = None) -> int:
-    from ..classify import DEFAULT_THRESHOLD, DEFAULT_WINDOW, reconstruct_pca_auto
-    from ..metrics import pa_mpjpe
-    from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
-    from ..simulate import simulate_observations
-    from ..skeleton import get_skeleton
-    ap = argparse.ArgumentParser(prog="python -m monocap.bench.classify", description=__doc__.splitlines()[0])
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench classify``."""
+    from ..classify import DEFAULT_THRESHOLD, DEFAULT_WINDOW
+    ap = OneLineParser(prog="monocap bench classify", description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0", help="comma list of camera-path seeds")
     ap.add_argument("--window", type=number(int, lo=2), default=DEFAULT_WINDOW)
     ap.add_argument("--threshold", type=positive, default=DEFAULT_THRESHOLD)
     ap.add_argument("--nonperiodic-basis", default="jump", help="basis of the non-periodic segments (default jump)")
-    args = ap.parse_args(argv)
-    cmd = "python -m monocap.bench.classify " + " ".join(shlex.quote(a) for a in (argv if argv is not None
-                                                                                  else sys.argv[1:]))
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    from ..classify import reconstruct_pca_auto
+    from ..metrics import pa_mpjpe
+    from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
+    from ..simulate import simulate_observations
+    from ..skeleton import get_skeleton
+    args = build_parser().parse_args(argv)
+    cmd = command_line("classify", argv)
     sk = get_skeleton("h36m17")
     P, ranges, names = cmu_splice()
     print(f"# motion classification on a splice\n\ncommand: `{cmd.strip()}`\n")
@@ -125,4 +130,4 @@ def run(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(run())
+    sys.exit(run(sys.argv[1:]))

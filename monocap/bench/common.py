@@ -1,9 +1,11 @@
-"""Shared benchmark pieces: data loading per PROTOCOLS.md, a parallel runner, table printing."""
+"""Shared benchmark pieces: data loading per PROTOCOLS.md, a parallel runner, the parser, preamble and
+table printing of every benchmark."""
 from __future__ import annotations
 
 import multiprocessing
 import os
 import platform
+import shlex
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -15,9 +17,12 @@ import numpy as np
 from ..io.paths import shared_data_dir
 from ..methods.base import single_thread_environment
 from ..skeleton import convert
+from .table import Table
 
 __all__ = ["Sequence3D", "cmu_walk35", "cmu_jump_13_11", "h36m_test_sequences", "parallel_map", "print_table",
-           "print_runtime", "group_mean", "machine_line", "require_data"]
+           "print_runtime", "group_mean", "machine_line", "require_data", "command_line", "print_preamble",
+           "add_photo_option", "read_photo", "DEFAULT_PHOTO",
+           "pick", "subject_walks"]
 
 
 @dataclass
@@ -117,24 +122,23 @@ def parallel_map(fn: Callable, items: Sequence, workers: int | None = None, prog
     return out
 
 
-def _fmt(v) -> str:
-    if isinstance(v, float):
-        if np.isnan(v):
-            return "-"
-        return f"{v:.2f}"
-    return str(v)
-
-
 def print_table(title: str, header: Sequence[str], rows: Sequence[Sequence], file=None) -> str:
-    """A GitHub-markdown table; returns the text and prints it."""
-    cells = [[_fmt(c) for c in r] for r in rows]
-    widths = [max(len(h), *(len(r[i]) for r in cells)) for i, h in enumerate(header)]
-    lines = [f"### {title}", "", "| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |",
-             "|" + "|".join("-" * (w + 2) for w in widths) + "|"]
-    lines += ["| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |" for r in cells]
-    text = "\n".join(lines) + "\n"
-    print(text, file=file or sys.stdout, flush=True)
-    return text
+    """Print ``rows`` of values as a :class:`~monocap.bench.table.Table` (GitHub markdown under
+    ``### title``; floats with two decimals, NaN ``-``); returns the table's text."""
+    return Table.of(title, header, rows).print(file)
+
+
+def command_line(name: str, argv: Sequence[str] | None) -> str:
+    """``monocap bench NAME ARGS``: the command that reruns a benchmark (``argv`` None: ``sys.argv[3:]``)."""
+    args = sys.argv[3:] if argv is None else argv
+    return (f"monocap bench {name} " + " ".join(shlex.quote(a) for a in args)).strip()
+
+
+def print_preamble(title: str, command: str, seeds: str | None = None, after: Sequence[str] = ()) -> None:
+    """The lines a benchmark prints before its tables: ``# title``, the command, the seeds, the
+    machine (:func:`machine_line`) and ``after``; ``monocap bench all`` reads them back."""
+    lines = [f"command: `{command}`"] + ([f"seeds: {seeds}"] if seeds is not None else []) + [machine_line(), *after]
+    print(f"# {title}\n\n" + "  \n".join(lines) + "\n", flush=True)
 
 
 def group_mean(results: Sequence[dict], label: str, cond: str, group: str) -> float:
@@ -155,6 +159,27 @@ def print_runtime(results: Sequence[dict], labels: Iterable[str], wall_s: float)
     print_table("runtime", ["method", "s per sequence", "frames per s"], rows)
     print(f"mean frames per sequence: {np.mean([r['frames'] for r in results]):.0f}; "
           f"{len(results)} runs in {wall_s:.0f} s wall\n")
+
+
+#: The embedded test photo (NASA, public domain) of a source checkout, relative to the current
+#: folder: the default of ``--photo`` of ``bench video`` and ``bench batch``.
+DEFAULT_PHOTO = Path("tests") / "data" / "astronaut_256.jpg"
+
+
+def add_photo_option(ap) -> None:
+    """``--photo FILE``: the photo the video benchmarks make their clips from."""
+    ap.add_argument("--photo", type=Path, default=DEFAULT_PHOTO, help="photo of one person to make the clips from "
+                    f"(default {DEFAULT_PHOTO}, the test photo of a source checkout, relative to the current folder)")
+
+
+def read_photo(path: Path) -> np.ndarray:
+    """The ``--photo`` image (BGR ``(H, W, 3)`` uint8); a clear one-line exit when it cannot be read."""
+    import cv2
+    img = cv2.imread(str(path))
+    if img is None:
+        raise SystemExit(f"monocap bench: error: {path}: cannot read the photo (--photo FILE; the default "
+                         f"{DEFAULT_PHOTO} is relative to the current folder: run from a source checkout)")
+    return img
 
 
 def machine_line() -> str:

@@ -191,8 +191,8 @@ def _h36m(lifters: dict, quick: bool) -> dict:
     return {n: (_per_action(ts, r["pa"])["Avg."], _per_action(ts, r["p1"])["Avg."]) for n, r in res.items()}
 
 
-def run(argv: list[str] | None = None) -> int:
-    from ..repnet.lift import default_model_path, default_supervised_path, load_lifter
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench crossdataset``."""
     ap = OneLineParser(prog="monocap bench crossdataset", description=__doc__.splitlines()[0])
     ap.add_argument("--model-repnet", help="RepNet model (default: the shipped one)")
     ap.add_argument("--model-supervised", help="supervised-baseline model (default: the shipped one)")
@@ -200,6 +200,12 @@ def run(argv: list[str] | None = None) -> int:
                     "CMU class; 2 camera seeds (about 1-2 minutes)")
     ap.add_argument("--seeds", type=count, default=20, help="camera paths per CMU sequence (seeds 0..N-1)")
     ap.add_argument("--no-h36m", action="store_true", help="skip the Human3.6M part")
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    from ..repnet.lift import default_model_path, default_supervised_path, load_lifter
+    ap = build_parser()
     args = ap.parse_args(argv)
     t_all = time.perf_counter()
     argv_used = sys.argv[1:] if argv is None else argv

@@ -18,7 +18,6 @@ selects rows by label substring to keep a run short.
 """
 from __future__ import annotations
 
-import shlex
 import sys
 import time
 
@@ -30,8 +29,8 @@ from ..methods import reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_
 from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from ..simulate import corrupt_keypoints, simulate_observations
 from ..skeleton import get_skeleton
-from .common import (cmu_jump_13_11, cmu_walk35, group_mean, h36m_test_sequences, machine_line, parallel_map, pick,
-                     print_runtime, print_table)
+from .common import (cmu_jump_13_11, cmu_walk35, command_line, group_mean, h36m_test_sequences, parallel_map, pick,
+                     print_preamble, print_runtime, print_table)
 from .thesis import TABLE_4_2
 
 #: Thesis Table 4.2 (3D error = PA-MPJPE, mm): KCS, 4.1 and the prior-free baselines [2] (Akhter
@@ -77,12 +76,8 @@ def _task(item):
     return out
 
 
-def run(argv: list[str] | None = None) -> int:
-    if "--unseen" in (argv if argv is not None else sys.argv[3:]):
-        # leave-one-subject-out: monocap.bench.unseen, with this benchmark's rows
-        from .unseen import run as unseen
-        rest = [a for a in (argv if argv is not None else sys.argv[3:]) if a != "--unseen"]
-        return unseen(rest if "--rows" in rest else ["--rows", "KCS,baseline", *rest])
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench kcs``."""
     ap = OneLineParser(prog="monocap bench kcs", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=count, default=20, help="simulated camera paths (seeds 0..N-1) per CMU sequence")
     ap.add_argument("--conditions", default=",".join(DEFAULT_CONDITIONS),
@@ -97,10 +92,20 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--scaling", action="store_true", help="also time 100 / 1000 / 10000 frames")
     ap.add_argument("--h36m-sh", action="store_true", help="only the Human3.6M S9/S11 Stacked-Hourglass detections "
                     "of the four Table 4.2 actions (real detector 2D), beside the mean-pose-depth baseline")
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    if "--unseen" in (argv if argv is not None else sys.argv[3:]):
+        # leave-one-subject-out: monocap.bench.unseen, with this benchmark's rows
+        from .unseen import run as unseen
+        rest = [a for a in (argv if argv is not None else sys.argv[3:]) if a != "--unseen"]
+        return unseen(rest if "--rows" in rest else ["--rows", "KCS,baseline", *rest])
+    ap = build_parser()
     args = ap.parse_args(argv)
     conds = pick(ap, args.conditions, CONDITIONS, "condition")
     methods = pick(ap, args.methods, METHODS, "methods", exact=False)
-    cmd = "monocap bench kcs " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
+    cmd = command_line("kcs", argv)
     if args.h36m_sh:
         return h36m_detections(cmd, args.workers, quick=args.quick)
     walks = cmu_walk35()
@@ -110,8 +115,8 @@ def run(argv: list[str] | None = None) -> int:
     if args.quick:
         walks, paths, conds = walks[:3], min(paths, 2), ["clean"]
         h36m = [s for s in h36m if s.group == "h36m walk" and s.name.startswith("S9/")][:1]
-    print(f"# monocap bench kcs\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths 0..{paths - 1} "
-          f"(CMU); Human3.6M: cameras 0..3, noise/occlusion seed = camera index  \n{machine_line()}\n")
+    print_preamble("monocap bench kcs", cmd, f"camera paths 0..{paths - 1} (CMU); Human3.6M: cameras 0..3, "
+                   "noise/occlusion seed = camera index")
     items = [(s, v, c, methods) for c in conds for s in walks + jump for v in range(paths)]
     # the fixed Human3.6M cameras cannot follow a simulated camera path
     items += [(s, v, c, methods) for c in conds if "drift_deg_per_frame" not in CONDITIONS[c]
@@ -193,8 +198,7 @@ def h36m_detections(cmd: str, workers, quick: bool = False) -> int:
     group_of = {v: f"h36m {k}" for k, v in actions.items()}
     items = [(f"{s}/{a}/cam{c}", group_of[a.split(" ")[0]], W.astype(np.float64), mk.astype(np.float64),
               G.astype(np.float64)) for (s, a, c), W, mk, G in zip(sp.names, sp.sh_2d, sp.sh_mask, sp.poses_cam)]
-    print(f"# monocap bench kcs --h36m-sh\n\ncommand: `{cmd.strip()}`  \nseeds: none (real detections, "
-          f"4 cameras)  \n{machine_line()}\n")
+    print_preamble("monocap bench kcs --h36m-sh", cmd, "none (real detections, 4 cameras)")
     t0 = time.perf_counter()
     results = parallel_map(_sh_task, items, workers, progress="kcs h36m-sh")
     wall = time.perf_counter() - t0

@@ -24,14 +24,12 @@ the same detection call, the baseline a user has for free), with ground-truth-fr
 """
 from __future__ import annotations
 
-import shlex
-import sys
 import time
 
 import numpy as np
 
 from ..cliargs import OneLineParser, count, non_negative_count
-from .common import machine_line, print_table, require_data
+from .common import command_line, print_preamble, print_table, require_data
 
 #: LSP joint order -> BlazePose landmark names (neck: mean of the shoulders; head top: none)
 LSP_FROM_BLAZEPOSE = ("right_ankle", "right_knee", "right_hip", "left_hip", "left_knee", "left_ankle",
@@ -54,11 +52,8 @@ def blazepose_to_lsp(P33: np.ndarray, V33: np.ndarray):
     return P, V
 
 
-def run(argv: list[str] | None = None) -> int:
-    import cv2
-    from scipy.io import loadmat
-
-    from ..detect import BlazePoseDetector, blazepose_to_coco17
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench lsp``."""
     ap = OneLineParser(prog="monocap bench lsp", description=__doc__.splitlines()[0])
     ap.add_argument("--min-side", type=non_negative_count, default=0, help="upscale images so the shorter side is at least this "
                                                           "(0 = as they are)")
@@ -66,12 +61,21 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--panel", help="write a panel PNG of example photos (front / side view of every method); it "
                     "holds LSP photos (research-only): keep it outside the repository")
     ap.add_argument("--examples", type=count, default=8, help="photos in the panel (random, seed 0)")
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    import cv2
+    from scipy.io import loadmat
+
+    from ..detect import BlazePoseDetector, blazepose_to_coco17
+    ap = build_parser()
     args = ap.parse_args(argv)
-    cmd = "monocap bench lsp " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
+    cmd = command_line("lsp", argv)
     d = require_data("lsp")
     J = loadmat(d / "joints.mat")["joints"]             # (14, 3, N)
     n = min(args.limit, J.shape[2])
-    print(f"# monocap bench lsp\n\ncommand: `{cmd.strip()}`  \n{machine_line()}\n")
+    print_preamble("monocap bench lsp", cmd)
     hits, total, det_ok = np.zeros(13), np.zeros(13), []
     coco, cocoC, world, kept = [], [], [], []
     t0 = time.perf_counter()

@@ -32,7 +32,6 @@ joint set is not stated in the table).
 """
 from __future__ import annotations
 
-import shlex
 import sys
 import time
 from pathlib import Path
@@ -47,8 +46,8 @@ from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconst
 from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from ..simulate import simulate_observations
 from ..skeleton import convert, get_skeleton
-from .common import (cmu_jump_13_11, cmu_walk35, group_mean, machine_line, parallel_map, pick, print_runtime,
-                     print_table, require_data, subject_walks)
+from .common import (cmu_jump_13_11, cmu_walk35, command_line, group_mean, parallel_map, pick, print_preamble,
+                     print_runtime, print_table, require_data, subject_walks)
 from .thesis import TABLE_4_1, TABLE_4_1_NRSFM, TABLE_4_2
 
 COLUMNS = ["walk35", "jump"]
@@ -312,12 +311,8 @@ def table41(walks, paths: int, workers, test_walks=None) -> None:
     print_table("Table 4.1 beta grid: e (cm)", ["method"] + TABLE41_COLUMNS, rows)
 
 
-def run(argv: list[str] | None = None) -> int:
-    if "--unseen" in (argv if argv is not None else sys.argv[3:]):
-        # leave-one-subject-out: monocap.bench.unseen, with this benchmark's rows
-        from .unseen import run as unseen
-        rest = [a for a in (argv if argv is not None else sys.argv[3:]) if a != "--unseen"]
-        return unseen(rest if "--rows" in rest else ["--rows", "4.1,baseline", *rest])
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench pca``."""
     ap = OneLineParser(prog="monocap bench pca", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=count, default=20, help="simulated camera paths (seeds 0..N-1) per sequence")
     ap.add_argument("--conditions", default="clean", help=("comma list of: " + ", ".join(CONDITIONS)).replace("%", "%%"))
@@ -334,9 +329,19 @@ def run(argv: list[str] | None = None) -> int:
                     "bases from the training subjects)")
     ap.add_argument("--table41", action="store_true", help="also thesis Table 4.1 (e of Eq. 4.26, cm: walk, run, "
                     "jump; periodic / beta=0 / best beta / all-motions basis), --paths paths")
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    if "--unseen" in (argv if argv is not None else sys.argv[3:]):
+        # leave-one-subject-out: monocap.bench.unseen, with this benchmark's rows
+        from .unseen import run as unseen
+        rest = [a for a in (argv if argv is not None else sys.argv[3:]) if a != "--unseen"]
+        return unseen(rest if "--rows" in rest else ["--rows", "4.1,baseline", *rest])
+    ap = build_parser()
     args = ap.parse_args(argv)
     conds = pick(ap, args.conditions, CONDITIONS, "condition")
-    cmd = "monocap bench pca " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
+    cmd = command_line("pca", argv)
     sk = get_skeleton("h36m17")
     walks = cmu_walk35()
     jump = cmu_jump_13_11()
@@ -345,8 +350,8 @@ def run(argv: list[str] | None = None) -> int:
     if args.quick:
         test_walks, paths, conds = walks[:3], min(paths, 2), ["clean"]
     pool = {w.name: w.poses for w in walks} if args.walk_pool == "35" else _other_walks_all()
-    print(f"# monocap bench pca\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths 0..{paths - 1}; "
-          f"bases: k={K}, leave-one-trial-out, walk pool {args.walk_pool!r}  \n{machine_line()}\n")
+    print_preamble("monocap bench pca", cmd, f"camera paths 0..{paths - 1}; bases: k={K}, leave-one-trial-out, "
+                   f"walk pool {args.walk_pool!r}")
     items = []
     for w in test_walks:
         b = fit_basis([p for n, p in pool.items() if n != w.name], sk, K, sources=[n for n in pool if n != w.name])

@@ -21,8 +21,6 @@ used unchanged on the test subjects.  Deterministic (no random numbers).
 """
 from __future__ import annotations
 
-import shlex
-import sys
 import time
 from pathlib import Path
 
@@ -32,7 +30,7 @@ from ..cliargs import OneLineParser, count
 from ..metrics import acceleration_error, pa_mpjpe
 from ..skeleton import bone_lengths
 from ..skeleton import get_skeleton
-from .common import machine_line, parallel_map, print_table, require_data
+from .common import command_line, parallel_map, print_preamble, print_table, require_data
 
 _TRAIN = ("S1", "S5", "S6", "S7", "S8")
 _FPS = 10.0          # the shared Human3.6M copy is subsampled to 10 Hz
@@ -179,7 +177,8 @@ def _split(subjects, actions, cameras, cfg, model, filt):
             if cameras is None or c in cameras]
 
 
-def run(argv: list[str] | None = None) -> int:
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench refine``."""
     from ..refine import RefineConfig
     ap = OneLineParser(prog="monocap bench refine", description=__doc__.splitlines()[0])
     ap.add_argument("--subjects", default="S9,S11")
@@ -196,14 +195,20 @@ def run(argv: list[str] | None = None) -> int:
                     "0-3, default 0)")
     for k, v in RefineConfig().__dict__.items():
         ap.add_argument("--" + k.replace("_", "-"), type=type(v) if not isinstance(v, bool) else int, default=v)
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    from ..refine import RefineConfig
+    ap = build_parser()
     args = ap.parse_args(argv)
     cfg = {k: (bool(getattr(args, k)) if isinstance(v, bool) else getattr(args, k))
            for k, v in RefineConfig().__dict__.items()}
     subjects = ["S9"] if args.quick else [s.strip() for s in args.subjects.split(",")]
     actions = ["Walking", "Directions", "Posing", "Photo"] if args.quick else (
         [a.strip() for a in args.actions.split(",")] if args.actions else None)
-    cmd = "monocap bench refine " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
-    print(f"# monocap bench refine\n\ncommand: `{cmd.strip()}`  \n{machine_line()}  \nconfig: {cfg}\n")
+    cmd = command_line("refine", argv)
+    print_preamble("monocap bench refine", cmd, after=[f"config: {cfg}"])
     if set(subjects) & {"S9", "S11"} and not set(subjects) <= {"S9", "S11"}:
         raise SystemExit("mix of training and test subjects; tune on S1 (etc.), report on S9,S11")
     filt = None

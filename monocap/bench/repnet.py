@@ -76,8 +76,8 @@ def _row(label, res: dict, actions) -> list:
     return [label] + [res.get(a, float("nan")) for a in actions] + [res["Avg."]]
 
 
-def run(argv: list[str] | None = None) -> int:
-    from ..repnet.lift import default_model_path, load_lifter
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench repnet``."""
     ap = OneLineParser(prog="monocap bench repnet", description=__doc__.splitlines()[0])
     ap.add_argument("--model", help="model trained on Stacked-Hourglass 2D (default: the shipped model)")
     ap.add_argument("--model-gt", help="model trained on ground-truth 2D (RepNet+2DGT rows, Table 5.6)")
@@ -88,6 +88,12 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--rotations", default="0,45,90,180", help="in-plane rotations of the 2D input (degrees) for "
                     "the rotation table ('' = none)")
     ap.add_argument("--supervised", help="supervised baseline model for the rotation table (default: the shipped one)")
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    from ..repnet.lift import default_model_path, load_lifter
+    ap = build_parser()
     args = ap.parse_args(argv)
     t_all = time.perf_counter()
     print(machine_line())

@@ -32,7 +32,6 @@ import json
 import math
 import os
 import resource
-import shlex
 import subprocess
 import sys
 import time
@@ -41,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cliargs import OneLineParser, count, non_negative_count, positive
-from .common import machine_line, print_table
+from .common import command_line, print_preamble, print_table
 
 __all__ = ["BATCHES", "FRAMES", "batch_table", "measure", "plot_scaling", "print_scaling", "run", "scaling_table",
            "tiled_walk"]
@@ -241,8 +240,8 @@ def plot_scaling(path, rows: list[dict], batches: list[dict]) -> Path:
     return out
 
 
-def run(argv: list[str] | None = None) -> int:
-    from ..methods import METHODS
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench scaling``."""
     ap = OneLineParser(prog="monocap bench scaling", description=__doc__.splitlines()[0])
     ap.add_argument("--methods", default=None, help="comma list (default: every method of monocap.methods.METHODS)")
     ap.add_argument("--frames", default=",".join(map(str, FRAMES)), help="sequence lengths")
@@ -256,6 +255,12 @@ def run(argv: list[str] | None = None) -> int:
                     "exceeds this (MiB)")
     ap.add_argument("--plot", type=Path, default=None, help="also write the log-log plot (PNG, needs matplotlib)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    from ..methods import METHODS
+    ap = build_parser()
     args = ap.parse_args(argv)
     if args.child:
         print(json.dumps(_child(json.loads(args.child))))
@@ -268,9 +273,8 @@ def run(argv: list[str] | None = None) -> int:
     batches = QUICK_BATCHES if args.quick else tuple(int(x) for x in args.batches.split(",") if x.strip())
     if "repnet" not in methods:
         batches = ()
-    cmd = "monocap bench scaling " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
-    print(f"# monocap bench scaling\n\ncommand: `{cmd.strip()}`  \nseeds: camera path {args.seed}  \n"
-          f"{machine_line()}\n")
+    cmd = command_line("scaling", argv)
+    print_preamble("monocap bench scaling", cmd, f"camera path {args.seed}")
     t0 = time.perf_counter()
     caps = {"cap_s": math.inf, "cap_mib": math.inf} if args.quick else {"cap_s": args.cap, "cap_mib": args.cap_mib}
     rows = scaling_table(methods, frames, seed=args.seed, threads=args.threads, **caps)

@@ -25,8 +25,6 @@ other subjects.  Metric: PA-MPJPE (mm, proper rotations), mean over frames.
 """
 from __future__ import annotations
 
-import shlex
-import sys
 import time
 from collections import defaultdict
 
@@ -40,7 +38,7 @@ from ..methods import (reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean
 from ..refine import fit_person
 from ..simulate import simulate_observations
 from ..skeleton import get_skeleton
-from .common import machine_line, parallel_map, pick, print_table, subject_walks
+from .common import command_line, parallel_map, pick, print_preamble, print_table, subject_walks
 from .thesis import TABLE_4_2
 
 #: Thesis Table 4.2, walk35 (in-subject: bases from subject 35's other walks).
@@ -105,7 +103,8 @@ def subject_means(results: list[dict], label: str, cond: str) -> dict[str, float
     return {s: float(np.mean(v)) for s, v in acc.items()}
 
 
-def run(argv: list[str] | None = None) -> int:
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench unseen``."""
     ap = OneLineParser(prog="monocap bench unseen", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=count, default=2, help="simulated camera paths (seeds 0..N-1) per walk")
     ap.add_argument("--conditions", default=",".join(CONDITIONS),
@@ -115,6 +114,11 @@ def run(argv: list[str] | None = None) -> int:
     ap.add_argument("--walks", type=count, default=None, help="at most this many walks per subject")
     ap.add_argument("--quick", action="store_true", help="1 path, clean only, at most 2 walks per subject")
     ap.add_argument("--workers", type=count, default=None, help="processes (default: all cores)")
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    ap = build_parser()
     args = ap.parse_args(argv)
     conds = pick(ap, args.conditions, CONDITIONS, "condition")
     rows = pick(ap, args.rows, ROWS, "rows", exact=False)
@@ -129,9 +133,8 @@ def run(argv: list[str] | None = None) -> int:
         if bad:
             ap.error(f"--subjects: no walks of {', '.join(bad)} in cmu/bvh; subjects: {', '.join(subjects)}")
         subjects = [s for s in subjects if s in want]
-    cmd = "monocap bench unseen " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
-    print(f"# monocap bench unseen\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths 0..{paths - 1} per walk  \n"
-          f"{machine_line()}\n")
+    cmd = command_line("unseen", argv)
+    print_preamble("monocap bench unseen", cmd, f"camera paths 0..{paths - 1} per walk")
     items = []
     for s in subjects:
         basis = loso_basis(walks, s)

@@ -3,19 +3,17 @@
 Two clips are written to a temporary folder and lifted with the default pipeline (BlazePose full
 with tracking, RepNet, temporal refinement, every export, the side-by-side MP4):
 
-* ``photo``: the embedded public-domain test photo (tests/data/astronaut_256.jpg, NASA) moved
+* ``photo``: the embedded public-domain test photo (``--photo``, default tests/data/astronaut_256.jpg, NASA) moved
   across a 640x480 canvas with a slow pan and zoom, ``--frames`` frames at 30 fps: a real person,
   synthetic camera motion, so the detector's tracking path is exercised;
 * ``lsp`` (only with ../shared/data/lsp): ``--frames`` different LSP photos, each letterboxed into
   640x480: a new person every frame, the worst case for the tracker (re-detection each frame).
   Nothing of LSP is written outside the temporary folder.
 
-    monocap bench video [--frames 300] [--no-render]
+    monocap bench video [--frames 300] [--no-render] [--photo FILE]
 """
 from __future__ import annotations
 
-import shlex
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,16 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from ..cliargs import OneLineParser, count
-from .common import machine_line, print_table
+from .common import add_photo_option, command_line, print_preamble, print_table, read_photo
 
-FIXTURE = Path(__file__).resolve().parents[2] / "tests" / "data" / "astronaut_256.jpg"
-
-
-def _photo_clip(path: Path, frames: int, fps: float = 30.0) -> Path:
+def _photo_clip(path: Path, photo: Path, frames: int, fps: float = 30.0) -> Path:
     import cv2
-    src = cv2.imread(str(FIXTURE))
-    if src is None:
-        raise SystemExit(f"{FIXTURE}: the test photo is missing (run from a source checkout)")
+    src = read_photo(photo)
     w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (640, 480))
     for t in range(frames):
         ph = 2 * np.pi * t / max(frames, 1)
@@ -70,18 +63,25 @@ def _lsp_clip(path: Path, frames: int, fps: float = 30.0) -> Path | None:
     return path
 
 
-def run(argv: list[str] | None = None) -> int:
-    from ..pipeline import run_lift
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench video``."""
     ap = OneLineParser(prog="monocap bench video", description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=count, default=300)
     ap.add_argument("--no-render", action="store_true", help="skip the MP4 render stage")
+    add_photo_option(ap)
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    from ..pipeline import run_lift
+    ap = build_parser()
     args = ap.parse_args(argv)
-    cmd = "monocap bench video " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
-    print(f"# monocap bench video\n\ncommand: `{cmd.strip()}`  \n{machine_line()}\n")
+    cmd = command_line("video", argv)
+    print_preamble("monocap bench video", cmd)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        clips = {"photo (pan/zoom, tracking)": _photo_clip(tmp / "photo.mp4", args.frames),
+        clips = {"photo (pan/zoom, tracking)": _photo_clip(tmp / "photo.mp4", args.photo, args.frames),
                  "lsp (new person every frame)": _lsp_clip(tmp / "lsp.mp4", args.frames)}
         for label, clip in clips.items():
             if clip is None:

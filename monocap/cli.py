@@ -25,6 +25,7 @@ import numpy as np
 
 from .cliargs import (OneLineParser, add_lift_options, check_lift_options, check_output, count, filter_spec,
                       fraction, non_negative, non_negative_count, number, positive)
+from .bench.registry import NAMES as BENCHMARKS
 from .errors import InputError, Terminated
 
 __all__ = ["main"]
@@ -400,12 +401,21 @@ def _cmd_train(args) -> int:
     return cmd_train(args)
 
 
-BENCHMARKS = ("kcs", "pca", "unseen", "repnet", "refine", "lsp", "video", "batch", "crossdataset", "scaling", "all")
-
-
 def cmd_bench(args, rest) -> int:
-    import importlib
-    return importlib.import_module(f".bench.{args.which}", __package__).run(rest)
+    """``monocap bench NAME ...``: the benchmark's own parser reads everything after NAME."""
+    from .bench.registry import get
+    return get(args.which).run(rest)
+
+
+def add_bench_parser(sub) -> None:
+    """``monocap bench NAME``, one sub-command per benchmark of :mod:`monocap.bench.registry` (its
+    help line says what it reproduces; ``monocap bench NAME -h`` prints the benchmark's options)."""
+    from .bench.registry import BENCHMARKS
+    p = sub.add_parser("bench", help="reproduce thesis tables (needs ../shared/data); `monocap bench NAME -h` "
+                       "lists a benchmark's options")
+    names = p.add_subparsers(dest="which", metavar="NAME", required=True)
+    for b in BENCHMARKS:
+        names.add_parser(b.name, help=b.tables, add_help=False)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -509,9 +519,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .repnet.cli import add_train_parser
     add_train_parser(sub)
 
-    p = sub.add_parser("bench", help="reproduce thesis tables (needs ../shared/data); `monocap bench NAME -h` "
-                       "lists a benchmark's options")
-    p.add_argument("which", choices=BENCHMARKS)
+    add_bench_parser(sub)
     return ap
 
 

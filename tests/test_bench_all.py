@@ -9,14 +9,9 @@ import pytest
 
 from monocap.bench import all as bench_all
 from monocap.bench import scaling
-from monocap.bench.all import (
-    JOBS,
-    JobResult,
-    compare_reports,
-    parse_output,
-    parse_report,
-    render_report,
-)
+from monocap.bench.all import JOBS
+from monocap.bench.check import cells_from_markdown, compare_cells
+from monocap.bench.report import JobResult, parse_output, render_report
 from monocap.io.paths import shared_data_dir
 
 KCS_OUT = """# monocap bench kcs
@@ -61,19 +56,24 @@ REPNET_OUT = """machine: x86_64 , 2 cores
 """
 
 
+def compare_reports(reference: str, new: str, tolerance: float = 0.0):
+    """(mismatches, additions) of two reports' markdown, as --check compares their numbers."""
+    return compare_cells(cells_from_markdown(reference), cells_from_markdown(new), tolerance)[:2]
+
+
 def _lines(text: str, dt: float = 1.0):
     return [(line, k * dt) for k, line in enumerate(text.splitlines())]
 
 
 def _job(key):
-    return next(j for j in JOBS if j.key == key)
+    return next(j for j in JOBS if j.name == key)
 
 
 def _stub_results():
     out = []
     for key, text, argv in (("kcs", KCS_OUT, ["--quick", "--workers", "1"]), ("repnet", REPNET_OUT, ["--quick"])):
-        pre, tabs = parse_output(_lines(text))
-        out.append(JobResult(_job(key), argv, 30.0, pre, tabs))
+        pre, tabs, times = parse_output(_lines(text))
+        out.append(JobResult(_job(key), argv, 30.0, pre, tabs, times))
     out.append(JobResult(_job("crossdataset"), ["--quick"], 0.0, missing=True, error="module not found"))
     return out
 
@@ -84,13 +84,13 @@ def _report(results=None):
 
 
 def test_parse_output_splits_preamble_tables_and_notes():
-    pre, tabs = parse_output(_lines(REPNET_OUT))
+    pre, tabs, times = parse_output(_lines(REPNET_OUT))
     assert pre == ["machine: x86_64 , 2 cores"]
     assert [t.title[:9] for t in tabs] == ["Table 5.2", "Table 5.3"]
     assert tabs[0].header == ["Protocol-II (PA-MPJPE mm)", "Walk", "Avg."]
     assert tabs[0].rows[1] == ["monocap RepNet (SH)", "82.49", "92.18"]
-    assert "* a note after Table 5.2" in tabs[0].after
-    assert tabs[0].at_s > 0 and tabs[1].at_s > tabs[0].at_s
+    assert "* a note after Table 5.2" in tabs[0].notes
+    assert times[0] > 0 and times[1] > times[0]
 
 
 def test_report_has_every_section_command_seed_machine_and_runtime():
@@ -114,7 +114,7 @@ def test_report_has_every_section_command_seed_machine_and_runtime():
 
 
 def test_check_tolerance_is_one_last_digit_or_relative_per_section():
-    from monocap.bench.all import check_tolerance
+    from monocap.bench.check import check_tolerance
     assert check_tolerance("Table 4.1: 3D error", "5.469") == pytest.approx(2e-3 * 5.469)     # 2e-3 relative
     assert check_tolerance("Table 5.2: PA-MPJPE", "92.2") == pytest.approx(0.1)               # last digit
     assert check_tolerance("Table 5.2: PA-MPJPE", "92.18") == pytest.approx(0.09218)          # 1e-3 relative
@@ -141,14 +141,14 @@ def test_check_detects_a_changed_number_and_ignores_timings():
 
 
 def test_parse_report_keys_rows_by_section_and_benchmark():
-    keys = parse_report(_report())
+    keys = cells_from_markdown(_report())
     sec = "Table 4.2: PA-MPJPE (mm), CMU walk35 / jump and Human3.6M (Sec. 4.1 row 4.1, Sec. 4.2 row KCS)"
     assert keys[(sec, "kcs", "PA-MPJPE (mm), clean", "KCS (monocap)#1", "jump")] == "33.24"
 
 
 def test_run_without_data(monkeypatch, tmp_path, capsys):
     monkeypatch.setenv("MONOCAP_DATA", str(tmp_path / "absent"))
-    monkeypatch.setattr(bench_all, "_docs_dir", lambda: tmp_path)
+    monkeypatch.chdir(tmp_path)
     assert bench_all.run(["--quick", "--skip-missing-data"]) == 0
     assert "skipped" in capsys.readouterr().out
     assert bench_all.run(["--quick"]) == 2
@@ -193,10 +193,12 @@ def test_bench_all_quick_kcs_matches_thesis_columns(tmp_path, monkeypatch):
     assert "| 4.2 walk35 [clean]: KCS (monocap)" in text and "18.94" in text
     assert "command: `monocap bench kcs --quick --no-h36m --methods 'KCS (monocap)' --workers 1`" in text
     assert compare_reports(text, text) == ([], [])
+    ref = bench_all._check.read_reference(tmp_path / "R.json")         # the JSON beside the report
+    assert ref == bench_all._check.checked_cells(cells_from_markdown(text))
 
 
 def test_check_only_requires_the_ill_conditioned_rows_to_be_present():
-    from monocap.bench.all import CHECK_UNSTABLE_ROWS
+    from monocap.bench.check import CHECK_UNSTABLE_ROWS
     assert CHECK_UNSTABLE_ROWS.search("[17] Dai 2012, K=3 (monocap)#1") and CHECK_UNSTABLE_ROWS.search("dai#2")
     assert not CHECK_UNSTABLE_ROWS.search("KCS (monocap)#1")
     ref = "## Table 4.2: x\n\n#### t\n\n| m | walk |\n|---|---|\n| [17] Dai 2012, K=3 (monocap) | 82.93 |\n| KCS | 24.51 |\n"

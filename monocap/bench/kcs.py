@@ -97,10 +97,8 @@ def build_parser() -> OneLineParser:
 
 def run(argv: list[str] | None = None) -> int:
     if "--unseen" in (argv if argv is not None else sys.argv[3:]):
-        # leave-one-subject-out: monocap.bench.unseen, with this benchmark's rows
-        from .unseen import run as unseen
-        rest = [a for a in (argv if argv is not None else sys.argv[3:]) if a != "--unseen"]
-        return unseen(rest if "--rows" in rest else ["--rows", "KCS,baseline", *rest])
+        from .unseen import run_with_rows       # leave-one-subject-out, with this benchmark's rows
+        return run_with_rows(argv, "KCS,baseline")
     ap = build_parser()
     args = ap.parse_args(argv)
     conds = pick(ap, args.conditions, CONDITIONS, "condition")

@@ -25,6 +25,7 @@ other subjects.  Metric: PA-MPJPE (mm, proper rotations), mean over frames.
 """
 from __future__ import annotations
 
+import sys
 import time
 from collections import defaultdict
 
@@ -101,6 +102,13 @@ def subject_means(results: list[dict], label: str, cond: str) -> dict[str, float
         if r["cond"] == cond and label in r:
             acc[r["subject"]].append(r[label][0])
     return {s: float(np.mean(v)) for s, v in acc.items()}
+
+
+def run_with_rows(argv: list[str] | None, rows: str) -> int:
+    """``monocap bench kcs|pca --unseen ARGS``: this benchmark with ARGS (``--unseen`` dropped), its
+    rows ``rows`` unless ARGS give ``--rows``."""
+    rest = [a for a in (argv if argv is not None else sys.argv[3:]) if a != "--unseen"]
+    return run(rest if "--rows" in rest else ["--rows", rows, *rest])
 
 
 def build_parser() -> OneLineParser:

@@ -32,7 +32,6 @@ joint set is not stated in the table).
 """
 from __future__ import annotations
 
-import shlex
 import sys
 import time
 from pathlib import Path
@@ -47,12 +46,13 @@ from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconst
 from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from ..simulate import simulate_observations
 from ..skeleton import convert, get_skeleton
-from .common import (cmu_jump_13_11, cmu_walk35, group_mean, machine_line, parallel_map, pick, print_runtime,
-                     print_table, require_data, subject_walks)
+from .common import (cmu_jump_13_11, cmu_walk35, command_line, group_mean, parallel_map, pick, print_preamble,
+                     print_runtime, print_table, require_data, subject_walks)
+from .thesis import TABLE_4_1, TABLE_4_1_NRSFM, TABLE_4_2
 
-#: Thesis Table 4.2 (3D error = PA-MPJPE, mm), row "4.1".
-THESIS_41 = {"walk35": 11.22, "jump": 45.49}
 COLUMNS = ["walk35", "jump"]
+#: Thesis Table 4.2 (3D error = PA-MPJPE, mm), row "4.1".
+THESIS_41 = {c: TABLE_4_2["4.1"][c] for c in COLUMNS}
 K = 6
 CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(noise_pct=0.0, occlusion=0.1),
               "noise 5%": dict(noise_pct=5.0, occlusion=0.0),
@@ -96,8 +96,7 @@ def _task(item):
 
 
 H36M_COLUMNS = ["h36m walk", "h36m dir.", "h36m pose", "h36m photo"]
-THESIS_41_H36M = {"h36m walk": 71.54, "h36m dir.": 110.36, "h36m pose": 135.87, "h36m photo": 124.52,
-                  "h36m mean": 110.57}
+THESIS_41_H36M = {c: TABLE_4_2["4.1"][c] for c in H36M_COLUMNS + ["h36m mean"]}
 # Z-up world (Human3.6M) -> the Y-up frame of the bases: (x, y, z) -> (x, z, -y)
 _Z_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
@@ -211,14 +210,9 @@ def sweep(walks, jumps, paths: int, workers, plot_dir=None) -> None:
             print(f"plot: {out}\n")
 
 
-#: Thesis Table 4.1 (e, Eq. 4.26, cm; CMU columns; None = "-").
-THESIS_TABLE41 = {"periodic": {"walk": 0.784, "run": 0.968, "jump": None},
-                  "np (beta=0)": {"walk": 0.295, "run": 0.661, "jump": 1.226},
-                  "best": {"walk": 0.183, "run": 0.523, "jump": 1.090},
-                  "np all": {"walk": 0.334, "run": 2.805, "jump": 1.313}}
-#: Thesis Table 4.1 rows of the prior-free methods [10] (Bregler et al.) and [26] (Gotardo & Martinez).
-THESIS_TABLE41_NRSFM = {"[10]": {"walk": 4.557, "run": 10.821, "jump": 8.531},
-                        "[26]": {"walk": 16.359, "run": 11.395, "jump": 17.139}}
+#: Thesis Table 4.1 (e, Eq. 4.26, cm; CMU columns; None = "-") and its rows of the prior-free
+#: methods [10] (Bregler et al.) and [26] (Gotardo & Martinez).
+THESIS_TABLE41, THESIS_TABLE41_NRSFM = TABLE_4_1, TABLE_4_1_NRSFM
 #: monocap rows beside them: (label, thesis row or None, method)
 TABLE41_NRSFM = (("[10] Bregler 2000, K=3 (monocap)", "[10]", reconstruct_bregler),
                  ("[2] Akhter DCT (monocap)", None, reconstruct_akhter_dct),
@@ -317,12 +311,8 @@ def table41(walks, paths: int, workers, test_walks=None) -> None:
     print_table("Table 4.1 beta grid: e (cm)", ["method"] + TABLE41_COLUMNS, rows)
 
 
-def run(argv: list[str] | None = None) -> int:
-    if "--unseen" in (argv if argv is not None else sys.argv[3:]):
-        # leave-one-subject-out: monocap.bench.unseen, with this benchmark's rows
-        from .unseen import run as unseen
-        rest = [a for a in (argv if argv is not None else sys.argv[3:]) if a != "--unseen"]
-        return unseen(rest if "--rows" in rest else ["--rows", "4.1,baseline", *rest])
+def build_parser() -> OneLineParser:
+    """The options of ``monocap bench pca``."""
     ap = OneLineParser(prog="monocap bench pca", description=__doc__.splitlines()[0])
     ap.add_argument("--paths", type=count, default=20, help="simulated camera paths (seeds 0..N-1) per sequence")
     ap.add_argument("--conditions", default="clean", help=("comma list of: " + ", ".join(CONDITIONS)).replace("%", "%%"))
@@ -339,9 +329,17 @@ def run(argv: list[str] | None = None) -> int:
                     "bases from the training subjects)")
     ap.add_argument("--table41", action="store_true", help="also thesis Table 4.1 (e of Eq. 4.26, cm: walk, run, "
                     "jump; periodic / beta=0 / best beta / all-motions basis), --paths paths")
+    return ap
+
+
+def run(argv: list[str] | None = None) -> int:
+    if "--unseen" in (argv if argv is not None else sys.argv[3:]):
+        from .unseen import run_with_rows       # leave-one-subject-out, with this benchmark's rows
+        return run_with_rows(argv, "4.1,baseline")
+    ap = build_parser()
     args = ap.parse_args(argv)
     conds = pick(ap, args.conditions, CONDITIONS, "condition")
-    cmd = "monocap bench pca " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[3:]))
+    cmd = command_line("pca", argv)
     sk = get_skeleton("h36m17")
     walks = cmu_walk35()
     jump = cmu_jump_13_11()
@@ -350,8 +348,8 @@ def run(argv: list[str] | None = None) -> int:
     if args.quick:
         test_walks, paths, conds = walks[:3], min(paths, 2), ["clean"]
     pool = {w.name: w.poses for w in walks} if args.walk_pool == "35" else _other_walks_all()
-    print(f"# monocap bench pca\n\ncommand: `{cmd.strip()}`  \nseeds: camera paths 0..{paths - 1}; "
-          f"bases: k={K}, leave-one-trial-out, walk pool {args.walk_pool!r}  \n{machine_line()}\n")
+    print_preamble("monocap bench pca", cmd, f"camera paths 0..{paths - 1}; bases: k={K}, leave-one-trial-out, "
+                   f"walk pool {args.walk_pool!r}")
     items = []
     for w in test_walks:
         b = fit_basis([p for n, p in pool.items() if n != w.name], sk, K, sources=[n for n in pool if n != w.name])

@@ -8,7 +8,11 @@ position, so ``monocap train repnet --resume`` continues exactly where it stoppe
 
 Loading reads tensors and JSON only (safetensors' format has no code path), so a crafted file
 cannot run code; anything that is not a monocap RepNet file is rejected with an
-:class:`~monocap.methods.base.InputError`.
+:class:`~monocap.errors.InputError`.
+
+The format-independent half (:func:`model_header`, :func:`read_header`, :func:`model_state`,
+:func:`save_state`, :func:`read_checkpoint`, :func:`load_state`) is the one store of every monocap
+lifter file: the supervised baseline (:mod:`monocap.supervised.store`) writes its files with it.
 """
 from __future__ import annotations
 
@@ -21,7 +25,8 @@ import torch
 from ..errors import InputError
 from .model import Critic, PoseCameraNet, RepNetConfig
 
-__all__ = ["FORMAT", "save_model", "load_model", "save_checkpoint", "load_checkpoint", "read_header"]
+__all__ = ["FORMAT", "save_model", "load_model", "save_checkpoint", "load_checkpoint", "read_header", "model_header",
+           "model_state", "save_state", "read_checkpoint", "load_state"]
 
 FORMAT = "monocap-repnet"
 VERSION = 1
@@ -48,7 +53,7 @@ def read_header(path: str | os.PathLike, formats: tuple[str, ...] = (FORMAT,), *
                 version: int = VERSION) -> dict:
     """The JSON header of a monocap model file whose format is one of ``formats`` (or the same
     with ``-checkpoint``), checked; InputError for anything else.  The defaults read RepNet files;
-    :mod:`monocap.repnet.supervised` passes its own format, ``kind`` and ``version``."""
+    :mod:`monocap.supervised.store` passes its own format, ``kind`` and ``version``."""
     from safetensors import safe_open
     where = str(path)
     if not Path(path).is_file():
@@ -75,14 +80,64 @@ def _load_tensors(path) -> dict[str, torch.Tensor]:
     return load_file(str(path))
 
 
+def model_header(fmt: str, version: int, config: dict, skeleton, ignored_joints, dtype: str, **extra) -> dict:
+    """The header fields every lifter file has (format, version, network config, skeleton, its
+    joint names, the joints never seen in training, the stored dtype), plus ``extra``."""
+    return {"format": fmt, "version": version, "config": config, "skeleton": json.loads(skeleton.to_json()),
+            "joints": list(skeleton.joints), "ignored_joints": list(ignored_joints), "dtype": dtype, **extra}
+
+
+def model_state(path, header: dict, prefix: str) -> dict[str, torch.Tensor]:
+    """The network's float32 state dict from a model file, or from a checkpoint (whose network
+    tensors are stored under ``prefix``)."""
+    tensors = _load_tensors(path)
+    if not header["format"].endswith("-checkpoint"):
+        return {k: v.float() for k, v in tensors.items()}
+    return {k[len(prefix):]: v.float() for k, v in tensors.items() if k.startswith(prefix)}
+
+
+def save_state(path, header: dict, modules: dict, optimizers: dict, rng: torch.Tensor) -> None:
+    """Write a training checkpoint atomically: each of ``modules`` (``{prefix: nn.Module}``) under
+    its prefix, each optimizer of ``optimizers`` (``{prefix: (header key, optimizer)}``) as its
+    tensors under the prefix and its param groups under the header key, and the random state."""
+    tensors = {f"{p}.{k}": v for p, m in modules.items() for k, v in m.state_dict().items()}
+    header = dict(header)
+    for prefix, (key, opt) in optimizers.items():
+        t, header[key] = _opt_tensors(opt, prefix)
+        tensors.update(t)
+    tensors["rng"] = rng
+    _atomic_save(tensors, header, path)
+
+
+def read_checkpoint(path, config: dict, formats: tuple[str, ...] = (FORMAT,), *, kind: str = "RepNet",
+                    version: int = VERSION) -> dict:
+    """The header of a training checkpoint of this run's network ``config``; InputError for a
+    model file or a checkpoint of another config."""
+    header = read_header(path, formats, kind=kind, version=version)
+    if header["format"] != formats[0] + "-checkpoint":
+        raise InputError(f"{path}: a {kind} model, not a training checkpoint; --resume needs a checkpoint")
+    if header["config"] != config:
+        raise InputError(f"{path}: checkpoint config {header['config']} differs from this run's {config}")
+    return header
+
+
+def load_state(path, header: dict, modules: dict, optimizers: dict) -> torch.Tensor:
+    """Restore what :func:`save_state` wrote into ``modules`` and ``optimizers`` (the same dicts);
+    returns the stored random state."""
+    t = _load_tensors(path)
+    for p, m in modules.items():
+        m.load_state_dict({k[len(p) + 1:]: v for k, v in t.items() if k.startswith(p + ".")})
+    for prefix, (key, opt) in optimizers.items():
+        opt.load_state_dict(_opt_state(t, prefix, header[key]))
+    return t["rng"]
+
+
 def save_model(path, generator: PoseCameraNet, *, skeleton, ignored_joints=(), info: dict | None = None,
                half: bool = False, output_scale: float = 1.0) -> None:
     """Write the generator to ``path`` (atomically); ``half`` stores float16 weights."""
     sd = {k: (v.half() if half else v.float()) for k, v in generator.state_dict().items()}
-    header = {"format": FORMAT, "version": VERSION, "config": generator.cfg.to_dict(),
-              "skeleton": json.loads(skeleton.to_json()), "joints": list(skeleton.joints),
-              "ignored_joints": list(ignored_joints), "dtype": "float16" if half else "float32",
-              "output_scale": float(output_scale), "info": info or {}}
+    header = model_header(FORMAT, VERSION, generator.cfg.to_dict(), skeleton, ignored_joints,
+                          "float16" if half else "float32", output_scale=float(output_scale), info=info or {})
     _atomic_save(sd, header, path)
 
 
@@ -93,10 +148,7 @@ def load_model(path) -> tuple[PoseCameraNet, dict]:
         cfg = RepNetConfig.from_dict(header["config"])
     except (KeyError, TypeError, ValueError) as e:
         raise InputError(f"{path}: bad RepNet config in the header ({e})") from None
-    tensors = _load_tensors(path)
-    prefix = "gen." if header["format"].endswith("-checkpoint") else ""
-    sd = {k[len(prefix):]: v.float() for k, v in tensors.items() if k.startswith(prefix)} if prefix else \
-        {k: v.float() for k, v in tensors.items()}
+    sd = model_state(path, header, "gen.")
     with torch.device("meta"):            # no random initialisation: the weights come from the file
         net = PoseCameraNet(cfg)
     try:
@@ -127,31 +179,16 @@ def _opt_state(tensors: dict, prefix: str, groups: list) -> dict:
 
 def save_checkpoint(path, generator: PoseCameraNet, critic: Critic, opt_g, opt_d, generator_rng: torch.Generator,
                     *, skeleton, ignored_joints, position: dict, info: dict) -> None:
-    tensors = {f"gen.{k}": v for k, v in generator.state_dict().items()}
-    tensors.update({f"critic.{k}": v for k, v in critic.state_dict().items()})
-    tg, groups_g = _opt_tensors(opt_g, "optg")
-    td, groups_d = _opt_tensors(opt_d, "optd")
-    tensors.update(tg)
-    tensors.update(td)
-    tensors["rng"] = generator_rng.get_state()
-    header = {"format": FORMAT + "-checkpoint", "version": VERSION, "config": generator.cfg.to_dict(),
-              "skeleton": json.loads(skeleton.to_json()), "joints": list(skeleton.joints), "ignored_joints": list(ignored_joints), "dtype": "float32",
-              "position": position, "groups_g": groups_g, "groups_d": groups_d, "info": info}
-    _atomic_save(tensors, header, path)
+    header = model_header(FORMAT + "-checkpoint", VERSION, generator.cfg.to_dict(), skeleton, ignored_joints,
+                          "float32", position=position, info=info)
+    save_state(path, header, {"gen": generator, "critic": critic},
+               {"optg": ("groups_g", opt_g), "optd": ("groups_d", opt_d)}, generator_rng.get_state())
 
 
 def load_checkpoint(path, generator: PoseCameraNet, critic: Critic, opt_g, opt_d,
                     generator_rng: torch.Generator) -> dict:
     """Restore everything :func:`save_checkpoint` wrote; returns the header (with ``position``)."""
-    header = read_header(path)
-    if header["format"] != FORMAT + "-checkpoint":
-        raise InputError(f"{path}: a RepNet model, not a training checkpoint; --resume needs a checkpoint")
-    if header["config"] != generator.cfg.to_dict():
-        raise InputError(f"{path}: checkpoint config {header['config']} differs from this run's {generator.cfg.to_dict()}")
-    t = _load_tensors(path)
-    generator.load_state_dict({k[4:]: v for k, v in t.items() if k.startswith("gen.")})
-    critic.load_state_dict({k[7:]: v for k, v in t.items() if k.startswith("critic.")})
-    opt_g.load_state_dict(_opt_state(t, "optg", header["groups_g"]))
-    opt_d.load_state_dict(_opt_state(t, "optd", header["groups_d"]))
-    generator_rng.set_state(t["rng"])
+    header = read_checkpoint(path, generator.cfg.to_dict())
+    generator_rng.set_state(load_state(path, header, {"gen": generator, "critic": critic},
+                                       {"optg": ("groups_g", opt_g), "optd": ("groups_d", opt_d)}))
     return header

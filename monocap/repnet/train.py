@@ -12,14 +12,14 @@ batch of 3D poses; it makes ``critic_steps`` critic updates, then one generator 
   person, so the data double and neither side of the body is preferred.
 
 An epoch is one pass over the 2D poses.  The learning rate is multiplied by ``lr_decay`` after each
-epoch in ``lr_decay_epochs``.  The loop is seeded and deterministic on one thread, checkpoints every
+epoch in ``lr_decay_epochs``.  The loop (:class:`monocap.repnet.loop.TrainingLoop`, shared with the
+supervised baseline) is seeded and deterministic on one thread, checkpoints every
 ``checkpoint_every`` steps (and when it stops), and can resume from the checkpoint; validation
 numbers (PA-MPJPE on a held-aside set that the caller chooses) go to the log.
 """
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
@@ -31,32 +31,10 @@ from ..metrics import pa_mpjpe, symmetry_error
 from ..errors import InputError
 from ..skeleton import Skeleton
 from .model import Critic, PoseCameraNet, RepNetConfig, camera_loss, reprojection_loss
+from .loop import RunOptions, TrainingLoop
 from .store import load_checkpoint, save_checkpoint, save_model
 
 __all__ = ["RunOptions", "TrainConfig", "train_repnet", "joint_weights"]
-
-
-@dataclass
-class RunOptions:
-    """What every trainer here takes besides its hyper-parameters: the seed, a time budget, how
-    often to validate and checkpoint (steps), torch threads (None = torch's default) and whether
-    the saved model is float16."""
-
-    seed: int = 0
-    max_minutes: float | None = None
-    val_every: int = 1000
-    checkpoint_every: int = 2000
-    threads: int | None = None
-    half: bool = True
-
-    def start(self, out_path, checkpoint=None) -> tuple[Path, Path]:
-        """Set torch's thread count and seed; return the model path and its checkpoint path
-        (default ``<model>.ckpt``)."""
-        if self.threads:
-            torch.set_num_threads(self.threads)
-        torch.manual_seed(self.seed)
-        out_path = Path(out_path)
-        return out_path, Path(checkpoint) if checkpoint else out_path.with_name(out_path.name + ".ckpt")
 
 
 @dataclass
@@ -185,26 +163,14 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
     opt_d = torch.optim.Adam(critic.parameters(), lr=cfg.lr, betas=tuple(cfg.betas))
     rng = torch.Generator().manual_seed(cfg.seed)
     M, N, B = len(data.w2d), len(data.poses3d), cfg.batch_size
-    steps_per_epoch = M // B
-    total_steps = int(math.ceil(cfg.epochs * steps_per_epoch))
-    step, elapsed0, history = 0, 0.0, []
+    loop = TrainingLoop(cfg, M, ckpt, log=log, progress=progress)
     info = dict(info or {})
     if resume:
-        if not ckpt.is_file():
-            raise InputError(f"--resume: no checkpoint at {ckpt}")
-        h = load_checkpoint(ckpt, gen, critic, opt_g, opt_d, rng)
-        step, elapsed0 = int(h["position"]["step"]), float(h["position"]["elapsed_s"])
-        history = h["info"].get("history", [])
-        log(f"resumed from {ckpt} at step {step} ({step / steps_per_epoch:.2f} epochs, {elapsed0 / 60:.1f} min)")
+        loop.resume(lambda path: load_checkpoint(path, gen, critic, opt_g, opt_d, rng))
 
     def lr_at(s: int) -> float:
-        ep = s / steps_per_epoch
+        ep = s / loop.steps_per_epoch
         return cfg.lr * cfg.lr_decay ** sum(ep >= e for e in cfg.lr_decay_epochs)
-
-    def set_lr(s: int) -> None:
-        for opt in (opt_g, opt_d):
-            for g in opt.param_groups:
-                g["lr"] = lr_at(s)
 
     def validate() -> dict:
         if validation is None:
@@ -221,33 +187,9 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
 
     def write_checkpoint() -> None:
         save_checkpoint(ckpt, gen, critic, opt_g, opt_d, rng, skeleton=skeleton, ignored_joints=ignored_joints,
-                        position={"step": step, "elapsed_s": elapsed()},
-                        info={**info, "train": _cfg_dict(cfg), "history": history})
+                        position=loop.position(), info={**info, "train": _cfg_dict(cfg), "history": loop.history})
 
-    t_start = time.perf_counter()
-
-    def elapsed() -> float:
-        return elapsed0 + time.perf_counter() - t_start
-
-    bar = None
-    if progress:
-        try:
-            from tqdm import tqdm
-            bar = tqdm(total=total_steps, initial=step, unit="step", dynamic_ncols=True, mininterval=2.0)
-        except ImportError:
-            bar = None
-    acc = {"d": 0.0, "wdist": 0.0, "gp": 0.0, "rep": 0.0, "cam": 0.0, "n": 0}
-    perm_epoch, perm = -1, None
-    gen.train()
-    stopped = "finished"
-    while step < total_steps:
-        epoch = step // steps_per_epoch
-        if epoch != perm_epoch:
-            g = torch.Generator().manual_seed(cfg.seed * 100003 + epoch)
-            perm, perm_epoch = torch.randperm(M, generator=g), epoch
-        set_lr(step)
-        i = step % steps_per_epoch
-        idx = perm[i * B:(i + 1) * B]
+    def train_step(step: int, idx: torch.Tensor) -> dict[str, float]:
         w, vis = data.w2d[idx], data.vis[idx].clone()
         if cfg.mirror:
             which = torch.rand(B, generator=rng) < 0.5
@@ -289,39 +231,17 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         if not all(math.isfinite(float(v.detach())) for v in (loss_d, loss_g)):
             raise RuntimeError(f"training diverged at step {step} (loss_d={float(loss_d)}, loss_g={float(loss_g)}); "
                                f"lower --lr or resume from the last checkpoint")
-        acc["d"] += float(loss_d.detach()); acc["wdist"] += float((d_real - d_fake).detach())
-        acc["gp"] += float(gp.detach()); acc["rep"] += float(rep.detach()); acc["cam"] += float(cam.detach())
-        acc["n"] += 1
-        step += 1
-        if bar is not None:
-            bar.update(1)
-        timeout = cfg.max_minutes is not None and elapsed() >= cfg.max_minutes * 60
-        if step % cfg.val_every == 0 or step == total_steps or timeout:
-            n = max(acc["n"], 1)
-            rec = {"step": step, "epoch": round(step / steps_per_epoch, 3), "lr": lr_at(step - 1),
-                   "elapsed_min": round(elapsed() / 60, 2),
-                   **{k: round(acc[k] / n, 5) for k in ("d", "wdist", "gp", "rep", "cam")}, **validate()}
-            history.append(rec)
-            acc = {k: 0.0 for k in acc} | {"n": 0}
-            msg = " ".join(f"{k}={v}" for k, v in rec.items())
-            if bar is not None:
-                bar.write(msg)
-            if bar is None or log is not print:
-                log(msg)
-        if step % cfg.checkpoint_every == 0 or timeout:
-            write_checkpoint()
-        if timeout:
-            stopped = f"stopped at the time limit ({cfg.max_minutes} min)"
-            break
-    if bar is not None:
-        bar.close()
-    write_checkpoint()
-    info.update({"train": _cfg_dict(cfg), "steps": step, "epochs": round(step / steps_per_epoch, 3),
-                 "train_minutes": round(elapsed() / 60, 2), "history": history[-50:],
-                 "num_2d": M, "num_3d": N, "stopped": stopped, "torch_threads": torch.get_num_threads()})
+        return {"d": float(loss_d.detach()), "wdist": float((d_real - d_fake).detach()), "gp": float(gp.detach()),
+                "rep": float(rep.detach()), "cam": float(cam.detach())}
+
+    gen.train()
+    stopped = loop.run(train_step, optimizers=(opt_g, opt_d), lr_at=lr_at, validate=validate,
+                       save_checkpoint=write_checkpoint)
+    info.update(loop.summary(_cfg_dict(cfg)))
+    info.update({"num_2d": M, "num_3d": N, "stopped": stopped})
     save_model(out_path, gen, skeleton=skeleton, ignored_joints=ignored_joints, info=info, half=cfg.half,
                output_scale=output_scale)
-    log(f"wrote {out_path} ({stopped}; {step} steps, {elapsed() / 60:.1f} min)")
+    loop.wrote(out_path)
     return info
 
 

@@ -587,7 +587,7 @@ def _dispatch(argv: list[str]) -> int:
         args, rest = ap.parse_known_args(argv)
         return cmd_bench(args, rest)
     if argv[:2] == ["train", "supervised"]:
-        from .repnet.supervised import main as train_supervised_main
+        from .supervised.cli import main as train_supervised_main
         return train_supervised_main(argv[2:])
     args = ap.parse_args(argv)
     from .console import configure, verbosity_level

@@ -123,7 +123,8 @@ def test_training_with_upright_mirror_and_symmetry_runs_and_stores_upright(tmp_p
 
 
 def test_supervised_upright_rotates_the_output_with_the_image(tmp_path):
-    from monocap.repnet.supervised import SupervisedConfig, SupervisedLifter, SupervisedNet
+    from monocap.supervised.lift import SupervisedLifter
+    from monocap.supervised.model import SupervisedConfig, SupervisedNet
     torch.manual_seed(0)
     net = SupervisedNet(SupervisedConfig(num_joints=17, hidden=32, blocks=1, upright=True)).eval()
     header = {"skeleton": __import__("json").loads(SK.to_json()), "ignored_joints": ["Spine"]}

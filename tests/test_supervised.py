@@ -12,16 +12,11 @@ from monocap.errors import InputError
 from monocap.metrics import mpjpe, pa_mpjpe
 from monocap.repnet.data import normalise_2d
 from monocap.repnet.lift import default_model_path, load_lifter
-from monocap.repnet.supervised import (
-    SupervisedConfig,
-    SupervisedLifter,
-    SupervisedNet,
-    SupervisedTrainConfig,
-    h36m_paired_set,
-    load_supervised,
-    save_supervised,
-    train_supervised,
-)
+from monocap.supervised.data import h36m_paired_set
+from monocap.supervised.lift import SupervisedLifter
+from monocap.supervised.model import SupervisedConfig, SupervisedNet
+from monocap.supervised.store import load_supervised, save_supervised
+from monocap.supervised.train import SupervisedTrainConfig, train_supervised
 from monocap.simulate import simulate_observations
 
 TINY = SupervisedConfig(num_joints=17, hidden=64, blocks=1, dropout=0.1)

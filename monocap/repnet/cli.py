@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import shlex
 import sys
 import time
@@ -10,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import check_output, count, fraction, non_negative, non_negative_count, number, positive
+from ..cliargs import count, fraction, non_negative, positive
 from ..errors import InputError
+from .trainargs import H36M_LICENCE, add_train_arguments, check_train_output, eval_joints, last_line, subjects, train_log
 
 __all__ = ["add_train_parser", "cmd_train"]
 
@@ -19,25 +19,17 @@ __all__ = ["add_train_parser", "cmd_train"]
 def add_train_parser(sub) -> None:
     p = sub.add_parser("train", help="train a model (RepNet, thesis Ch. 5; needs torch)")
     tsub = p.add_subparsers(dest="train_command", required=True)
-    # its own parser (monocap.repnet.supervised.build_parser) takes the arguments: see cli.main
+    # its own parser (monocap.supervised.cli.build_parser) takes the arguments: see cli.main
     tsub.add_parser("supervised", add_help=False,
                     help="supervised baseline (Martinez et al. 2017) on paired Human3.6M data; "
                          "`monocap train supervised --help` for its options")
     q = tsub.add_parser("repnet", help="weakly supervised RepNet training (WGAN-GP, unpaired 2D and 3D)",
                         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     src = q.add_argument_group("data (either --h36m, or --data-3d with --data-2d)")
-    src.add_argument("--h36m", help="folder with the VideoPose3D Human3.6M files (train subjects only are read)")
-    src.add_argument("--input-2d", choices=["sh", "gt"], default="sh",
-                     help="with --h36m: Stacked-Hourglass detections or ground-truth projections")
-    src.add_argument("--subjects", default="S1,S5,S6,S7,S8", help="with --h36m: training subjects")
+    add_train_arguments(q, src, h36m_required=False, epochs=20.0, epochs_help="passes over the 2D poses",
+                        batch_size=32, lr=1e-4, threads=None)
     src.add_argument("--data-3d", nargs="+", help="monocap .npz files with poses_3d (h36m17 or convertible)")
     src.add_argument("--data-2d", nargs="+", help="monocap .npz files with keypoints_2d (+ confidence)")
-    q.add_argument("-o", "--output", required=True, help="model file (.safetensors, written atomically)")
-    q.add_argument("--resume", action="store_true", help="continue from OUTPUT.ckpt")
-    q.add_argument("--epochs", type=positive, default=20.0, help="passes over the 2D poses")
-    q.add_argument("--max-minutes", type=positive, help="stop (and save) after this much training time")
-    q.add_argument("--batch-size", type=number(int, lo=2), default=32)
-    q.add_argument("--lr", type=positive, default=1e-4)
     q.add_argument("--lr-decay-epochs", default="5,10,15", help="divide the learning rate by 10 after these epochs")
     q.add_argument("--critic-steps", type=count, default=1, help="critic updates per generator update")
     q.add_argument("--no-kcs", action="store_true", help="critic without the KCS path (thesis ablation)")
@@ -57,12 +49,6 @@ def add_train_parser(sub) -> None:
                    help="mirror half of every 2D and 3D batch left-right (data augmentation)")
     q.add_argument("--w-sym", type=non_negative, default=0.0,
                    help="weight of a generator loss on left/right bone-length differences (0 = the thesis's losses)")
-    q.add_argument("--seed", type=non_negative_count, default=0)
-    q.add_argument("--threads", type=count, help="torch CPU threads (default: torch's)")
-    q.add_argument("--val-every", type=count, default=1000, help="steps between validation lines in the log")
-    q.add_argument("--checkpoint-every", type=count, default=2000, help="steps between checkpoints")
-    q.add_argument("--float32", action="store_true", help="store float32 weights (default float16)")
-    q.add_argument("--log", help="also append the log lines to this file")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -100,32 +86,20 @@ def cmd_train(args) -> int:
     from .model import RepNetConfig
     from .train import TrainConfig, train_repnet
 
-    out = Path(args.output)
-    if not (out.exists() and args.resume):
-        check_output(args.output)
-    if out.exists() and not args.resume:
-        raise InputError(f"{out} exists; choose another name or pass --resume to continue its checkpoint "
-                         f"(models are never overwritten)")
+    out = check_train_output(args)
     t0 = time.perf_counter()
     if args.h36m:
-        subjects = tuple(s.strip() for s in args.subjects.split(",") if s.strip())
-        ts = h36m_training_set(args.h36m, subjects, args.input_2d, seed=args.seed, upright=args.upright)
-        data_info = {"dataset": "Human3.6M", "subjects": list(subjects), "input_2d": args.input_2d,
-                     "licence": "Human3.6M: research-only, non-commercial (vision.imar.ro/human3.6m)"}
+        subj = subjects(args)
+        ts = h36m_training_set(args.h36m, subj, args.input_2d, seed=args.seed, upright=args.upright)
+        data_info = {"dataset": "Human3.6M", "subjects": list(subj), "input_2d": args.input_2d,
+                     "licence": H36M_LICENCE}
     elif args.data_3d and args.data_2d:
         ts = _npz_training_set(args.data_3d, args.data_2d, args.seed, args.upright)
         data_info = {"dataset": "files", "data_3d": [Path(f).name for f in args.data_3d],
                      "data_2d": [Path(f).name for f in args.data_2d]}
     else:
         raise InputError("give --h36m DIR, or both --data-3d and --data-2d")
-    logf = open(args.log, "a") if args.log else None
-
-    def log(msg: str) -> None:
-        print(msg, file=sys.stderr if not args.no_progress else sys.stdout, flush=True)
-        if logf:
-            logf.write(msg + "\n")
-            logf.flush()
-
+    log = train_log(args.log, sys.stdout if args.no_progress else sys.stderr)
     log(f"data: {ts.description}; ignored joints {list(ts.ignored_joints)} ({time.perf_counter() - t0:.1f} s)")
     sk = get_skeleton("h36m17")
     mcfg = RepNetConfig(num_joints=sk.num_joints, architecture=args.architecture, kcs=not args.no_kcs,
@@ -138,13 +112,9 @@ def cmd_train(args) -> int:
                        checkpoint_every=args.checkpoint_every, threads=args.threads, half=not args.float32)
     info = {"data": data_info, "command": "monocap " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
             "torch": __import__("torch").__version__}
-    eval_joints = np.array([j for j in range(sk.num_joints) if sk.joints[j] not in ts.ignored_joints])
     summary = train_repnet(ts.poses_3d, ts.keypoints_2d, ts.visible, sk, out, model_cfg=mcfg, cfg=tcfg,
-                           resume=args.resume, validation=ts.validation, eval_joints=eval_joints,
+                           resume=args.resume, validation=ts.validation, eval_joints=eval_joints(sk, ts.ignored_joints),
                            ignored_joints=ts.ignored_joints, info=info, log=log, progress=not args.no_progress,
                            output_scale=ts.output_scale)
-    last = summary["history"][-1] if summary["history"] else {}
-    log(json.dumps({k: last.get(k) for k in ("step", "epoch", "val_pa_mpjpe_mm", "val_symmetry_mm")}))
-    if logf:
-        logf.close()
+    log(last_line(summary, ("step", "epoch", "val_pa_mpjpe_mm", "val_symmetry_mm")))
     return 0

@@ -64,16 +64,18 @@ def load_lifter(model: str | Path | None = None) -> Lifter:
     """Load (and cache) a lifter model file; ``None`` = the shipped RepNet.
 
     A RepNet file gives a :class:`RepNetLifter`, a supervised-baseline file
-    (:mod:`monocap.repnet.supervised`) a ``SupervisedLifter``; both have the same :meth:`~Lifter.lift`.
+    (:mod:`monocap.supervised`) a ``SupervisedLifter``; both have the same :meth:`~Lifter.lift`.
+    The one place that opens either kind: the supervised package (which builds on this one's
+    :class:`Lifter`, data and store) is imported only when a file of its format is opened.
     """
     path = Path(model) if model else default_model_path()
     key = str(path.resolve()) if path.exists() else str(path)
     if key not in _CACHE:
         if model is None and not path.is_file():
             raise InputError(f"the shipped RepNet model is missing ({path}); reinstall monocap or pass --model")
-        from . import supervised
-        fmt = read_header(path, (FORMAT, supervised.FORMAT), kind="RepNet")["format"]
-        if fmt.startswith(supervised.FORMAT):
+        from ..supervised import lift as supervised, store as supervised_store
+        fmt = read_header(path, (FORMAT, supervised_store.FORMAT), kind="RepNet")["format"]
+        if fmt.startswith(supervised_store.FORMAT):
             _CACHE[key] = supervised.load_supervised_lifter(path)
         else:
             net, header = load_model(path)

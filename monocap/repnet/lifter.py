@@ -1,5 +1,5 @@
 """The base of every monocap 2D->3D lifter file (RepNet, :mod:`monocap.repnet.lift`; the supervised
-baseline, :mod:`monocap.repnet.supervised`): one home, so that neither imports the other for it."""
+baseline, :mod:`monocap.supervised.lift`): one home, so that neither imports the other for it."""
 from __future__ import annotations
 
 import numpy as np
@@ -16,7 +16,7 @@ __all__ = ["Lifter"]
 class Lifter:
     """What every monocap 2D->3D lifter file shares: the skeleton and ignored joints from the header,
     the Sec. 5.6 input normalisation, batched gradient-free inference.  Subclasses set
-    :meth:`lift`; :class:`RepNetLifter` here, :class:`monocap.repnet.supervised.SupervisedLifter`."""
+    :meth:`lift`; :class:`RepNetLifter` here, :class:`monocap.supervised.lift.SupervisedLifter`."""
 
     def __init__(self, net, header: dict, path: str, num_joints: int):
         self.net, self.header, self.path = net, header, path

@@ -83,7 +83,7 @@ def _method_kwargs(args) -> dict:
 
 def cmd_reconstruct(args) -> int:
     from .io.npz import load_monocap_npz, save_monocap_npz
-    from .methods import METHODS
+    from .registry import METHODS
     from .skeleton import convert
 
     inp = Path(args.input)
@@ -179,7 +179,8 @@ _DEMO_KW = {"pca": {"basis": "walk"}, "pca-periodic": {"basis": "walk"}, "pca-au
 
 def cmd_demo(args) -> int:
     from .io.npz import save_monocap_npz
-    from .methods import METHODS, reconstruct_mean_depth
+    from .methods import reconstruct_mean_depth
+    from .registry import METHODS
     from .metrics import evaluate_all, pa_mpjpe
     from .simulate import simulate_observations
 
@@ -409,7 +410,7 @@ def cmd_bench(args, rest) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .methods import METHODS
+    from .registry import METHODS
     ap = OneLineParser(prog="monocap", description="Markerless 3D human motion capture from one "
                                  "uncalibrated camera (Wandt 2020).")
     sub = ap.add_subparsers(dest="command", required=True)

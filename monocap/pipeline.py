@@ -160,7 +160,7 @@ def read_input_keypoints(path: Path) -> Keypoints2D:
     return read_keypoint_file(path)
 
 
-#: ``--method`` values of ``monocap lift`` beyond :data:`monocap.methods.METHODS`
+#: ``--method`` values of ``monocap lift`` beyond :data:`monocap.registry.METHODS`
 PIPELINE_METHODS = ("auto", "blazepose")
 #: the single-frame learned lifters (refined over time for sequences, fitted to their 2D for photos)
 LIFTERS = ("repnet", "supervised")
@@ -202,7 +202,7 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     the single-image refinement of each RepNet pose towards its own 2D
     (:mod:`monocap.repnet.fit2d`), for photos where no temporal constraint applies.
     """
-    from .methods import METHODS
+    from .registry import METHODS, get_method
     sk = get_skeleton("h36m17")
     if kp.skeleton == "h36m17":
         W, m = np.asarray(kp.keypoints_2d, float), np.asarray(kp.confidence, float)
@@ -240,7 +240,7 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     if method == "blazepose":
         rec = _blazepose_reconstruction(kp, good, W, m, sk)
     else:
-        rec = METHODS[method](Wg, sk, mg, **kwargs)
+        rec = get_method(method)(Wg, sk, mg, **kwargs)
     timings["lift_s"] = time.perf_counter() - t0
     if rec.skeleton.joints != sk.joints:
         raise InputError(f"method {method} returned {rec.skeleton.name!r}, expected h36m17")

@@ -172,8 +172,8 @@ SH_ROWS = (("KCS (monocap)", "kcs", False), ("KCS + person fit (lift default)", 
 
 
 def _sh_task(item):
-    from ..methods import METHODS
     from ..refine import fit_person
+    from ..registry import METHODS
     name, group, W, m, G = item
     sk = get_skeleton("h36m17")
     ej = np.array([j for j, n in enumerate(sk.joints) if n != "Spine"])    # the SH joints (no Spine)

@@ -162,7 +162,7 @@ def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
     from ..detect import blazepose_world_to_h36m17
     from ..metrics import symmetry_error
     from ..repnet.fit2d import fit_reconstruction
-    from ..methods import reconstruct_repnet
+    from ..repnet.method import reconstruct_repnet
     from ..repnet.lift import default_model_path
     from ..skeleton import convert, get_skeleton
     from ..repnet.lift import default_supervised_path

@@ -2,7 +2,7 @@
 
 Input: the embedded CMU walk 35_01 (90 frames, h36m17) tiled forwards and backwards to 10^2, 10^3
 and 10^4 frames (:func:`tiled_walk`), seen by one simulated weak-perspective camera (seed 0,
-PROTOCOLS.md path); every method of :data:`monocap.methods.METHODS` with its default options
+PROTOCOLS.md path); every method of :data:`monocap.registry.METHODS` with its default options
 (the pca methods with the shipped ``walk`` basis, repnet with the shipped model).  RepNet lifts
 each frame on its own, so it is also timed against its batch size, 1 ... 4096.
 
@@ -86,8 +86,8 @@ def _reset_peak() -> bool:
 
 def _child(spec: dict) -> dict:
     """One measurement in this (fresh) process; ``spec``: method, frames, seed, batch_size."""
-    from ..methods import METHODS
     from ..metrics import pa_mpjpe
+    from ..registry import METHODS
     from ..simulate import simulate_observations
     # torch (imported by repnet only) takes its thread count from OMP_NUM_THREADS, set by measure()
     name = spec["method"]
@@ -242,9 +242,9 @@ def plot_scaling(path, rows: list[dict], batches: list[dict]) -> Path:
 
 
 def run(argv: list[str] | None = None) -> int:
-    from ..methods import METHODS
+    from ..registry import METHODS
     ap = OneLineParser(prog="monocap bench scaling", description=__doc__.splitlines()[0])
-    ap.add_argument("--methods", default=None, help="comma list (default: every method of monocap.methods.METHODS)")
+    ap.add_argument("--methods", default=None, help="comma list (default: every method of monocap.registry.METHODS)")
     ap.add_argument("--frames", default=",".join(map(str, FRAMES)), help="sequence lengths")
     ap.add_argument("--batches", default=",".join(map(str, BATCHES)), help="repnet batch sizes ('' = none)")
     ap.add_argument("--quick", action="store_true", help=f"frames {QUICK_FRAMES}, repnet batches {QUICK_BATCHES}, "

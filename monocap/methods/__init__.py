@@ -1,12 +1,12 @@
 """Reconstruction methods.  Each takes ``(keypoints_2d, skeleton, confidence=None, **options)`` and
-returns a :class:`~monocap.methods.base.Reconstruction`; :data:`METHODS` maps CLI names to them."""
+returns a :class:`~monocap.methods.base.Reconstruction`; :data:`METHODS` maps CLI names to them (the
+sequence methods; every name, the learned lifters too, is in :data:`monocap.registry.METHODS`)."""
 from ..errors import InputError
 from .base import Reconstruction, check_observations
 from .baselines import reconstruct_mean_depth, reconstruct_mean_pose
 from .kcs import reconstruct_kcs
 from .nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from .pca import reconstruct_pca, reconstruct_pca_periodic
-from .repnet import reconstruct_repnet, reconstruct_supervised
 
 METHODS = {
     "kcs": reconstruct_kcs,
@@ -14,8 +14,6 @@ METHODS = {
     "mean-depth": reconstruct_mean_depth,
     "pca": reconstruct_pca,
     "pca-periodic": reconstruct_pca_periodic,
-    "repnet": reconstruct_repnet,
-    "supervised": reconstruct_supervised,
     "bregler": reconstruct_bregler,
     "akhter-dct": reconstruct_akhter_dct,
     "dai": reconstruct_dai,
@@ -37,5 +35,5 @@ METHODS["pca-auto"] = reconstruct_pca_auto
 
 __all__ = ["InputError", "Reconstruction", "check_observations", "reconstruct_kcs", "reconstruct_mean_pose",
            "reconstruct_mean_depth", "reconstruct_pca",
-           "reconstruct_pca_periodic", "reconstruct_pca_auto", "reconstruct_repnet", "reconstruct_supervised", "reconstruct_bregler",
+           "reconstruct_pca_periodic", "reconstruct_pca_auto", "reconstruct_bregler",
            "reconstruct_akhter_dct", "reconstruct_dai", "METHODS"]

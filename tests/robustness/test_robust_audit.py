@@ -129,21 +129,21 @@ def test_sigterm_during_the_write_leaves_nothing(workdir, capsys, monkeypatch):
 
 
 def test_ctrl_c_is_one_line_and_130(workdir, capsys, monkeypatch):
-    import monocap.methods as methods
+    import monocap.registry as registry
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
-    monkeypatch.setitem(methods.METHODS, "kcs", interrupted)
+    monkeypatch.setitem(registry.METHODS, "kcs", interrupted)
     assert_clean_failure(["reconstruct", "in.npz", "-o", "o.npz"], capsys, workdir, status=130,
                          contains="interrupted")
 
 
 def test_out_of_memory_is_one_line(workdir, capsys, monkeypatch):
-    import monocap.methods as methods
+    import monocap.registry as registry
 
     def oom(*a, **k):
         raise MemoryError
-    monkeypatch.setitem(methods.METHODS, "kcs", oom)
+    monkeypatch.setitem(registry.METHODS, "kcs", oom)
     assert_clean_failure(["reconstruct", "in.npz", "-o", "o.npz"], capsys, workdir, contains="memory")
 
 
@@ -212,11 +212,11 @@ def test_lift_options_that_do_not_apply(workdir, capsys):
 
 
 def test_an_internal_error_is_one_line_and_exit_1(workdir, capsys, monkeypatch):
-    import monocap.methods as methods
+    import monocap.registry as registry
 
     def bug(*a, **k):
         raise TypeError("something nobody expected\nsecond line")
-    monkeypatch.setitem(methods.METHODS, "kcs", bug)
+    monkeypatch.setitem(registry.METHODS, "kcs", bug)
     line = assert_clean_failure(["reconstruct", "in.npz", "-o", "o.npz"], capsys, workdir, status=1,
                                 contains="internal error")
     assert "TypeError: something nobody expected" in line and "MONOCAP_DEBUG" in line

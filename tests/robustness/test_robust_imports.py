@@ -9,7 +9,7 @@ import pytest
 from conftest import run_cli
 
 import monocap
-from monocap.methods import METHODS
+from monocap.registry import METHODS
 
 
 def _modules() -> list[str]:

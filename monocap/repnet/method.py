@@ -4,7 +4,8 @@ The 2D keypoints are converted to the model's skeleton (h36m17 for the shipped m
 are on another built-in skeleton with a joint map (mpii16, coco17, ...), normalised per frame
 (Sec. 5.6) and lifted in batches.  The result's ``poses_3d`` are in the model's canonical frame
 (at the template's scale, metres), and ``cameras`` are the estimated weak-perspective cameras in
-pixels, so ``reprojection()`` is the network's reprojection of each frame.  Needs torch.
+pixels, so ``reprojection()`` is the network's reprojection of each frame.  Needs torch when
+called; importing this module imports none (the registry, :mod:`monocap.registry`, lists it).
 """
 from __future__ import annotations
 
@@ -12,11 +13,11 @@ import time
 
 import numpy as np
 
-from ..skeleton import Skeleton, convert
 from ..errors import InputError
-from .base import Reconstruction, check_observations
+from ..methods.base import Reconstruction, check_observations
+from ..skeleton import Skeleton, convert
 
-__all__ = ["reconstruct_repnet", "reconstruct_supervised"]
+__all__ = ["reconstruct_repnet"]
 
 
 def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, model=None,
@@ -31,7 +32,7 @@ def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, mod
             a skeleton the model cannot take, or a file that is not a monocap RepNet model.
     """
     try:
-        from ..repnet.lift import load_lifter
+        from .lift import load_lifter
     except ImportError as e:
         raise InputError(f"--method repnet needs PyTorch ({e}); pip install torch==2.13.0") from None
     W, m = check_observations(keypoints_2d, skeleton, confidence, min_frames=1, allow_unobserved=True)
@@ -56,17 +57,3 @@ def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, mod
     rpx = float((err * vis).sum() / max(vis.sum(), 1))
     return Reconstruction(X, cams, centre, msk, {"reprojection_px": [rpx], "model": lifter.path,
                                                  "lift_s": dt, "frames_per_s": len(W) / max(dt, 1e-9)})
-
-
-def reconstruct_supervised(keypoints_2d, skeleton: Skeleton, confidence=None, *, model=None,
-                           batch_size: int = 8192) -> Reconstruction:
-    """Lift frame by frame with the shipped supervised baseline (Martinez et al. 2017 recipe, trained
-    on paired Human3.6M data; ``monocap/models/MODEL_CARD.md``) or another supervised ``model``
-    file: :func:`reconstruct_repnet` with that model (the same input handling and output)."""
-    if model is None:
-        try:
-            from ..repnet.lift import default_supervised_path
-        except ImportError as e:
-            raise InputError(f"--method supervised needs PyTorch ({e}); pip install torch==2.13.0") from None
-        model = default_supervised_path()
-    return reconstruct_repnet(keypoints_2d, skeleton, confidence, model=model, batch_size=batch_size)

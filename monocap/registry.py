@@ -1,0 +1,31 @@
+"""Every ``--method`` name of ``monocap reconstruct``, ``demo``, ``lift`` and the benchmarks, in one
+place above the sequence methods (:data:`monocap.methods.METHODS`, no learned model) and the learned
+single-frame lifters (:mod:`monocap.repnet`, :mod:`monocap.supervised`), so that neither reaches up
+to the other.  Each method takes ``(keypoints_2d, skeleton, confidence=None, **options)`` and
+returns a :class:`~monocap.methods.base.Reconstruction`.
+
+Importing this module imports no torch: the lifters import it when they are called.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from .errors import InputError
+from .methods import METHODS as SEQUENCE_METHODS
+from .repnet.method import reconstruct_repnet
+from .supervised.method import reconstruct_supervised
+
+__all__ = ["LIFTERS", "METHODS", "SEQUENCE_METHODS", "get_method"]
+
+#: the learned single-frame lifters (each frame on its own; ``model=`` a lifter file)
+LIFTERS: dict[str, Callable] = {"repnet": reconstruct_repnet, "supervised": reconstruct_supervised}
+#: every method name -> its function
+METHODS: dict[str, Callable] = {**SEQUENCE_METHODS, **LIFTERS}
+
+
+def get_method(name: str) -> Callable:
+    """The method called ``name``; InputError naming the choices for an unknown one."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise InputError(f"unknown method {name!r}; choose from {', '.join(sorted(METHODS))}") from None

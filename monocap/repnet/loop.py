@@ -90,14 +90,15 @@ class TrainingLoop:
 
     def run(self, train_step: Callable[[int, torch.Tensor], dict[str, float]], *,
             optimizers: Sequence[torch.optim.Optimizer], lr_at: Callable[[int], float],
-            validate: Callable[[], dict], save_checkpoint: Callable[[], None], lr_digits: int | None = None) -> str:
+            validate: Callable[[], dict] | None, save_checkpoint: Callable[[], None],
+            lr_digits: int | None = None) -> str:
         """Run to ``epochs`` or the time limit; returns (and keeps in :attr:`stopped`) why it stopped.
 
         ``train_step(step, indices)`` makes one update on the samples ``indices (batch_size,)`` and
         returns its losses (floats), averaged between log lines; it raises on divergence.
         ``lr_at(step)`` is set on every param group of ``optimizers`` before each step; the log line
-        shows the last step's (rounded to ``lr_digits`` when given).  ``validate()`` adds its
-        numbers to each log line; ``save_checkpoint()`` writes the state (:meth:`position`,
+        shows the last step's (rounded to ``lr_digits`` when given).  ``validate()`` (None: no
+        validation set) adds its numbers to each log line; ``save_checkpoint()`` writes the state (:meth:`position`,
         :attr:`history`) and is called at the end too.
         """
         cfg, spe, B = self.cfg, self.steps_per_epoch, self.cfg.batch_size
@@ -127,7 +128,7 @@ class TrainingLoop:
                 rec = {"step": self.step, "epoch": round(self.step / spe, 3),
                        "lr": lr if lr_digits is None else round(lr, lr_digits),
                        "elapsed_min": round(self.elapsed() / 60, 2),
-                       **{k: round(v / max(n, 1), 5) for k, v in acc.items()}, **validate()}
+                       **{k: round(v / max(n, 1), 5) for k, v in acc.items()}, **(validate() if validate else {})}
                 self.history.append(rec)
                 acc, n = {}, 0
                 msg = " ".join(f"{k}={v}" for k, v in rec.items())

@@ -173,8 +173,6 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         return cfg.lr * cfg.lr_decay ** sum(ep >= e for e in cfg.lr_decay_epochs)
 
     def validate() -> dict:
-        if validation is None:
-            return {}
         Wv, Vv, Gv = validation
         gen.eval()
         with torch.inference_mode():
@@ -235,7 +233,8 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
                 "rep": float(rep.detach()), "cam": float(cam.detach())}
 
     gen.train()
-    stopped = loop.run(train_step, optimizers=(opt_g, opt_d), lr_at=lr_at, validate=validate,
+    stopped = loop.run(train_step, optimizers=(opt_g, opt_d), lr_at=lr_at,
+                       validate=None if validation is None else validate,
                        save_checkpoint=write_checkpoint)
     info.update(loop.summary(_cfg_dict(cfg)))
     info.update({"num_2d": M, "num_3d": N, "stopped": stopped})

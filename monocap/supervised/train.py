@@ -111,8 +111,6 @@ def train_supervised(keypoints_2d: np.ndarray, visible: np.ndarray, poses_3d: np
         return cfg.lr * cfg.lr_decay_rate ** (s / cfg.lr_decay_steps)
 
     def validate() -> dict:
-        if validation is None:
-            return {}
         Wv, Vv, Gv = validation
         net.eval()
         with torch.inference_mode():
@@ -146,8 +144,8 @@ def train_supervised(keypoints_2d: np.ndarray, visible: np.ndarray, poses_3d: np
         return {"loss": lv}
 
     net.train()
-    loop.run(train_step, optimizers=(opt,), lr_at=lr_at, validate=validate, save_checkpoint=write_checkpoint,
-             lr_digits=8)
+    loop.run(train_step, optimizers=(opt,), lr_at=lr_at, validate=None if validation is None else validate,
+             save_checkpoint=write_checkpoint, lr_digits=8)
     info.update(loop.summary(asdict(cfg)))
     info.update({"num_pairs": len(x), "parameters": sum(p.numel() for p in net.parameters())})
     net.eval()

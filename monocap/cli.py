@@ -84,7 +84,7 @@ def _method_kwargs(args) -> dict:
 
 def cmd_reconstruct(args) -> int:
     from .io.npz import load_monocap_npz, save_monocap_npz
-    from .methods import METHODS
+    from .registry import METHODS
     from .skeleton import convert
 
     inp = Path(args.input)
@@ -180,7 +180,8 @@ _DEMO_KW = {"pca": {"basis": "walk"}, "pca-periodic": {"basis": "walk"}, "pca-au
 
 def cmd_demo(args) -> int:
     from .io.npz import save_monocap_npz
-    from .methods import METHODS, reconstruct_mean_depth
+    from .methods import reconstruct_mean_depth
+    from .registry import METHODS
     from .metrics import evaluate_all, pa_mpjpe
     from .simulate import simulate_observations
 
@@ -419,7 +420,7 @@ def add_bench_parser(sub) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .methods import METHODS
+    from .registry import METHODS
     ap = OneLineParser(prog="monocap", description="Markerless 3D human motion capture from one "
                                  "uncalibrated camera (Wandt 2020).")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -595,7 +596,7 @@ def _dispatch(argv: list[str]) -> int:
         args, rest = ap.parse_known_args(argv)
         return cmd_bench(args, rest)
     if argv[:2] == ["train", "supervised"]:
-        from .repnet.supervised import main as train_supervised_main
+        from .supervised.cli import main as train_supervised_main
         return train_supervised_main(argv[2:])
     args = ap.parse_args(argv)
     from .console import configure, verbosity_level

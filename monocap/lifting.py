@@ -14,6 +14,7 @@ from .errors import InputError
 from .export import interpolate_frames
 from .io.keypoints import Keypoints2D
 from .methods.base import Reconstruction
+from .registry import LIFTERS as _REGISTRY_LIFTERS
 from .skeleton import convert, get_skeleton
 
 __all__ = ["LiftResult", "lift_keypoints", "PIPELINE_METHODS", "LIFTERS", "PERSON_FIT_METHODS", "AUTO_LIFTER"]
@@ -38,10 +39,10 @@ class LiftResult:
         return interpolate_frames(self.poses_cam)
 
 
-#: ``--method`` values of ``monocap lift`` beyond :data:`monocap.methods.METHODS`
+#: ``--method`` values of ``monocap lift`` beyond :data:`monocap.registry.METHODS`
 PIPELINE_METHODS = ("auto", "blazepose")
 #: the single-frame learned lifters (refined over time for sequences, fitted to their 2D for photos)
-LIFTERS = ("repnet", "supervised")
+LIFTERS = tuple(_REGISTRY_LIFTERS)
 #: Sequence methods whose result ``refine`` (default on) fits to the person: their own bone lengths, a tie to
 #: the 2D as strong as its noise allows (:func:`monocap.refine.fit_person`).  `monocap bench unseen` (CMU
 #: walks of subjects the basis never saw, mean over 25 subjects): pca 40.8 -> 30.0 mm clean, 44.8 -> 36.8
@@ -80,7 +81,7 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     the single-image refinement of each RepNet pose towards its own 2D
     (:mod:`monocap.repnet.fit2d`), for photos where no temporal constraint applies.
     """
-    from .methods import METHODS
+    from .registry import METHODS, get_method
     sk = get_skeleton("h36m17")
     if kp.skeleton == "h36m17":
         W, m = np.asarray(kp.keypoints_2d, float), np.asarray(kp.confidence, float)
@@ -118,7 +119,7 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     if method == "blazepose":
         rec = _blazepose_reconstruction(kp, good, W, m, sk)
     else:
-        rec = METHODS[method](Wg, sk, mg, **kwargs)
+        rec = get_method(method)(Wg, sk, mg, **kwargs)
     timings["lift_s"] = time.perf_counter() - t0
     if rec.skeleton.joints != sk.joints:
         raise InputError(f"method {method} returned {rec.skeleton.name!r}, expected h36m17")

@@ -14,6 +14,7 @@ vectorised over frames.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .geometry import orthonormalize_rows
 
@@ -21,7 +22,7 @@ __all__ = ["weak_perspective_project", "estimate_weak_perspective", "camera_scal
            "camera_rotation", "perspective_project", "world_to_camera"]
 
 
-def weak_perspective_project(poses: np.ndarray, cameras: np.ndarray, translation: np.ndarray | None = None) -> np.ndarray:
+def weak_perspective_project(poses: ArrayLike, cameras: ArrayLike, translation: ArrayLike | None = None) -> np.ndarray:
     """``(..., J, 3)`` poses through ``(..., 2, 3)`` cameras (+ ``(..., 2)`` translation) -> ``(..., J, 2)``."""
     poses = np.asarray(poses, dtype=np.float64)
     cameras = np.asarray(cameras, dtype=np.float64)
@@ -34,7 +35,7 @@ def weak_perspective_project(poses: np.ndarray, cameras: np.ndarray, translation
     return out
 
 
-def camera_scale(cameras: np.ndarray) -> np.ndarray:
+def camera_scale(cameras: ArrayLike) -> np.ndarray:
     """Scale ``s`` ``(...)`` of weak-perspective cameras: RMS norm of the two rows.
 
     (Eq. 4.11 as printed has a factor 1/2 outside the root; ``sqrt((|k1|^2 + |k2|^2) / 2)`` is the
@@ -44,20 +45,20 @@ def camera_scale(cameras: np.ndarray) -> np.ndarray:
     return np.sqrt((K ** 2).sum((-1, -2)) / 2.0)
 
 
-def camera_rotation(cameras: np.ndarray) -> np.ndarray:
+def camera_rotation(cameras: ArrayLike) -> np.ndarray:
     """Full rotations ``(..., 3, 3)`` completing the orthonormalised camera rows (r3 = r1 x r2)."""
     R2 = orthonormalize_rows(np.asarray(cameras, dtype=np.float64))
     return np.concatenate([R2, np.cross(R2[..., 0, :], R2[..., 1, :])[..., None, :]], axis=-2)
 
 
-def _skew(v):
+def _skew(v: np.ndarray) -> np.ndarray:
     z = np.zeros(v.shape[:-1])
     return np.stack([np.stack([z, -v[..., 2], v[..., 1]], -1),
                      np.stack([v[..., 2], z, -v[..., 0]], -1),
                      np.stack([-v[..., 1], v[..., 0], z], -1)], -2)
 
 
-def _expm_so3(w):
+def _expm_so3(w: np.ndarray) -> np.ndarray:
     th = np.linalg.norm(w, axis=-1)[..., None, None]
     K = _skew(w)
     small = th < 1e-12
@@ -67,7 +68,8 @@ def _expm_so3(w):
     return np.eye(3) + A * K + B * (K @ K)
 
 
-def _gauss_newton(Wc, Xc, mw, R, s, iterations, gamma, reference):
+def _gauss_newton(Wc: np.ndarray, Xc: np.ndarray, mw: np.ndarray, R: np.ndarray, s: np.ndarray, iterations: int,
+                  gamma: float, reference: ArrayLike | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gauss-Newton on ``sum_j m_j |Wc_j - s P R x_j|^2 (+ gamma^2 J |K - ref|^2)`` over
     ``R <- R exp([w]x)`` and ``s``, batched over the first axis.  Returns ``(R, s, residual)``."""
     T, J, _ = Wc.shape
@@ -103,9 +105,9 @@ def _gauss_newton(Wc, Xc, mw, R, s, iterations, gamma, reference):
     return R, s, res
 
 
-def estimate_weak_perspective(points_2d: np.ndarray, poses_3d: np.ndarray, mask: np.ndarray | None = None, *,
-                              iterations: int = 8, gamma: float = 0.0, reference: np.ndarray | None = None,
-                              init: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def estimate_weak_perspective(points_2d: ArrayLike, poses_3d: ArrayLike, mask: ArrayLike | None = None, *,
+                              iterations: int = 8, gamma: float = 0.0, reference: ArrayLike | None = None,
+                              init: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares weak-perspective cameras for known 3D poses, per frame (Eqs. 4.9-4.17).
 
     Args:
@@ -150,7 +152,8 @@ def estimate_weak_perspective(points_2d: np.ndarray, poses_3d: np.ndarray, mask:
         n = len(tilts)
         Rc = (tilts[:, None] @ R0[None]).reshape(n * T, 3, 3)
         sc = np.tile(s0, n)
-        rep = lambda A: np.broadcast_to(A, (n,) + A.shape).reshape((n * T,) + A.shape[1:])
+        def rep(A: np.ndarray) -> np.ndarray:
+            return np.broadcast_to(A, (n,) + A.shape).reshape((n * T,) + A.shape[1:])
         Rc, sc, res = _gauss_newton(rep(Wc), rep(Xc), rep(mw), Rc, sc, iterations, 0.0, None)
         best = res.reshape(n, T).argmin(0)
         pick = best * T + np.arange(T)
@@ -170,12 +173,13 @@ def estimate_weak_perspective(points_2d: np.ndarray, poses_3d: np.ndarray, mask:
     return K, t
 
 
-def world_to_camera(points_world: np.ndarray, R: np.ndarray, T: np.ndarray) -> np.ndarray:
+def world_to_camera(points_world: ArrayLike, R: ArrayLike, T: ArrayLike) -> np.ndarray:
     """Human3.6M convention ``X_cam = R (X_world - T)``; rows ``(..., J, 3)``, same unit as T."""
     return (np.asarray(points_world, dtype=np.float64) - np.asarray(T, dtype=np.float64).reshape(3)) @ np.asarray(R).T
 
 
-def perspective_project(points_cam: np.ndarray, f, c, k=None, p=None) -> np.ndarray:
+def perspective_project(points_cam: ArrayLike, f: ArrayLike, c: ArrayLike, k: ArrayLike | None = None,
+                        p: ArrayLike | None = None) -> np.ndarray:
     """Pinhole projection with optional radial ``k`` (3,) and tangential ``p`` (2,) distortion.
 
     3d-pose-baseline's ``project_point_radial``: ``x = X[:2]/X[2]``, ``r2 = |x|^2``,

@@ -16,6 +16,7 @@ import os
 import re
 import sys
 import tempfile
+from collections.abc import Iterator
 
 __all__ = ["LOGGER", "configure", "verbosity_level", "native_stderr_to_log"]
 
@@ -57,7 +58,7 @@ _NATIVE_ERROR = re.compile(r"^[EF]\d{4} ")          # absl / glog: E0000 ... (er
 
 
 @contextlib.contextmanager
-def native_stderr_to_log(logger: logging.Logger, source: str):
+def native_stderr_to_log(logger: logging.Logger, source: str) -> Iterator[None]:
     """Take what native libraries write straight to file descriptor 2 during the block (MediaPipe's
     absl / TFLite start-up lines, which no Python setting silences) off the console: each line goes
     to ``logger``, as a warning when it is an absl/glog error (``E...``/``F...``), else as debug."""

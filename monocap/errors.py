@@ -18,7 +18,7 @@ class Terminated(BaseException):
     """The process received SIGTERM (a BaseException, like KeyboardInterrupt: nothing catches it by accident)."""
 
 
-def describe_value(value) -> str:
+def describe_value(value: object) -> str:
     """A JSON-like value described for an error message ("null", "the string 'x'", "a list of 3", ...)."""
     import numbers
     if value is None:

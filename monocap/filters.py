@@ -36,9 +36,12 @@ Examples:
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import InputError
 
@@ -58,7 +61,7 @@ FILTER_PARAMETERS: dict[str, dict[str, str]] = {
 
 
 # ------------------------------------------------------------------------------------- missing data
-def _observed(x: np.ndarray, mask) -> np.ndarray:
+def _observed(x: np.ndarray, mask: ArrayLike | None) -> np.ndarray:
     """``(T, J)`` bool: the joint is given (mask > 0) and every coordinate is finite."""
     ok = np.isfinite(x).all(-1)
     if mask is not None:
@@ -91,7 +94,7 @@ def fill_missing(x: np.ndarray, observed: np.ndarray) -> np.ndarray:
     return out
 
 
-def _prepare(x, fps, mask, who: str):
+def _prepare(x: ArrayLike, fps: float | None, mask: ArrayLike | None, who: str) -> tuple[np.ndarray, np.ndarray]:
     x = np.asarray(x, dtype=np.float64)
     if x.ndim != 3:
         raise InputError(f"{who}: expected a sequence (T, J, D), got shape {x.shape}")
@@ -101,21 +104,21 @@ def _prepare(x, fps, mask, who: str):
     return x, ok
 
 
-def _finish(x, filled_filtered, ok):
+def _finish(x: np.ndarray, filled_filtered: np.ndarray, ok: np.ndarray) -> np.ndarray:
     out = np.where(ok[..., None], filled_filtered, x)
     return out
 
 
 # ------------------------------------------------------------------------------------------ filters
-def _alpha(cutoff_hz, fps):
+def _alpha(cutoff_hz: float | np.ndarray, fps: float) -> float | np.ndarray:
     """The exponential smoothing factor of a first-order low-pass at ``cutoff_hz`` (Casiez 2012, Eq. 3
     with tau = 1 / (2 pi f_c), Te = 1 / fps)."""
     r = 2 * np.pi * cutoff_hz / fps
     return r / (r + 1)
 
 
-def one_euro(x, fps: float, *, cutoff: float = 1.0, beta: float = 0.0, d_cutoff: float = 1.0,
-             mask=None) -> np.ndarray:
+def one_euro(x: ArrayLike, fps: float, *, cutoff: float = 1.0, beta: float = 0.0, d_cutoff: float = 1.0,
+             mask: ArrayLike | None = None) -> np.ndarray:
     """The 1 Euro filter (Casiez et al. 2012) of ``x`` ``(T, J, D)`` per joint-coordinate.
 
     ``cutoff`` (the paper's ``f_cmin``, Hz) is the cutoff when still; ``beta`` (per speed, i.e.
@@ -144,7 +147,8 @@ def one_euro(x, fps: float, *, cutoff: float = 1.0, beta: float = 0.0, d_cutoff:
     return _finish(x, out, ok)
 
 
-def savgol(x, fps: float | None = None, *, window: int = 9, order: int = 2, mask=None) -> np.ndarray:
+def savgol(x: ArrayLike, fps: float | None = None, *, window: int = 9, order: int = 2,
+           mask: ArrayLike | None = None) -> np.ndarray:
     """Savitzky-Golay smoothing of ``x`` ``(T, J, D)`` along time: degree ``order`` over ``window``
     frames (odd, > order); a sequence shorter than the window gets the longest odd window that fits
     (and the order lowered below it).  ``fps`` is not used (the window is in frames)."""
@@ -162,7 +166,8 @@ def savgol(x, fps: float | None = None, *, window: int = 9, order: int = 2, mask
     return _finish(x, savgol_filter(fill_missing(x, ok), w, min(order, w - 1), axis=0, mode="interp"), ok)
 
 
-def butterworth(x, fps: float, *, cutoff: float = 3.0, order: int = 4, mask=None) -> np.ndarray:
+def butterworth(x: ArrayLike, fps: float, *, cutoff: float = 3.0, order: int = 4,
+                mask: ArrayLike | None = None) -> np.ndarray:
     """Zero-phase Butterworth low-pass of ``x`` ``(T, J, D)``: ``order``, ``cutoff`` Hz (below the
     Nyquist frequency ``fps / 2``), forwards and backwards (``sosfiltfilt``), the odd-extension edge
     padding shortened to ``T - 1`` frames when the sequence is shorter than scipy's default."""
@@ -185,7 +190,7 @@ def butterworth(x, fps: float, *, cutoff: float = 3.0, order: int = 4, mask=None
     return _finish(x, y, ok)
 
 
-def gaussian(x, fps: float | None = None, *, sigma: float = 1.5, mask=None) -> np.ndarray:
+def gaussian(x: ArrayLike, fps: float | None = None, *, sigma: float = 1.5, mask: ArrayLike | None = None) -> np.ndarray:
     """Gaussian smoothing of ``x`` ``(T, J, D)`` along time, standard deviation ``sigma`` frames
     (``scipy.ndimage.gaussian_filter1d``, edges by repeating the end values).  ``fps`` is not used."""
     from scipy.ndimage import gaussian_filter1d
@@ -197,10 +202,10 @@ def gaussian(x, fps: float | None = None, *, sigma: float = 1.5, mask=None) -> n
     return _finish(x, gaussian_filter1d(fill_missing(x, ok), float(sigma), axis=0, mode="nearest"), ok)
 
 
-_FUNCTIONS = {"one-euro": one_euro, "savgol": savgol, "butterworth": butterworth, "gaussian": gaussian}
+_FUNCTIONS: dict[str, Callable[..., np.ndarray]] = {"one-euro": one_euro, "savgol": savgol, "butterworth": butterworth, "gaussian": gaussian}
 
 
-def smooth(x, fps: float, name: str, mask=None, **params) -> np.ndarray:
+def smooth(x: ArrayLike, fps: float, name: str, mask: ArrayLike | None = None, **params: float) -> np.ndarray:
     """Filter ``x`` ``(T, J, D)`` with the filter ``name`` (one of :data:`FILTERS`) and its ``params``."""
     if name == "none":
         return np.array(x, dtype=np.float64)
@@ -242,9 +247,9 @@ class FilterSpec:
 
     name: str = "none"
     on: str = "3d"
-    params: dict = field(default_factory=dict)
+    params: dict[str, float] = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.name not in FILTERS:
             raise InputError(f"unknown filter {self.name!r}; choose from {', '.join(FILTERS)}")
         if self.on not in ("2d", "3d"):
@@ -258,12 +263,12 @@ class FilterSpec:
     def active(self) -> bool:
         return self.name != "none"
 
-    def resolved(self, fps: float, refined: bool = False) -> dict:
+    def resolved(self, fps: float, refined: bool = False) -> dict[str, float]:
         """The concrete parameters at ``fps``: the given ones, the rest from :data:`TUNED` (for poses
         after the temporal refinement when ``refined``)."""
         if not self.active:
             return {}
-        out = {}
+        out: dict[str, float] = {}
         place = "3d refined" if self.on == "3d" and refined else self.on
         for k, v in TUNED[place][self.name].items():
             if k == "window_s":
@@ -284,14 +289,14 @@ class FilterSpec:
         if self.active:
             smooth(np.zeros((3, 1, 1)), fps, self.name, **self.resolved(fps, refined))
 
-    def describe(self, fps: float, refined: bool = False) -> dict:
+    def describe(self, fps: float, refined: bool = False) -> dict[str, str | float]:
         """What ``report.json`` records."""
         return {"name": self.name, "on": self.on, "fps": float(fps),
                 **{k: (int(v) if k in ("window", "order") else float(v))
                    for k, v in self.resolved(fps, refined).items()}}
 
 
-def person_height(keypoints_2d, mask=None) -> float:
+def person_height(keypoints_2d: ArrayLike, mask: ArrayLike | None = None) -> float:
     """The median over frames of the observed joints' vertical extent (px); 1 when nothing is seen."""
     x = np.asarray(keypoints_2d, dtype=np.float64)
     ok = _observed(x, mask)
@@ -301,7 +306,8 @@ def person_height(keypoints_2d, mask=None) -> float:
     return float(np.median(h)) if len(h) else 1.0
 
 
-def filter_sequence(x, fps: float, spec: FilterSpec, mask=None, refined: bool = False) -> np.ndarray:
+def filter_sequence(x: ArrayLike, fps: float, spec: FilterSpec, mask: ArrayLike | None = None,
+                    refined: bool = False) -> np.ndarray:
     """Filter ``x`` ``(T, J, D)`` as ``spec`` says: 2D keypoints (``spec.on == "2d"``) are filtered in
     units of the person's median 2D height (:func:`person_height`), so that one-euro's ``beta`` means
     the same at any image resolution; 3D poses in their own unit (metres).  ``refined``: ``x`` are
@@ -313,7 +319,27 @@ def filter_sequence(x, fps: float, spec: FilterSpec, mask=None, refined: bool = 
     return smooth(x / k, fps, spec.name, mask=mask, **spec.resolved(fps, refined)) * k
 
 
-def filter_lift(spec: FilterSpec | None, fps: float, lift, kp):
+class _Keypoints(Protocol):
+    """What :func:`filter_lift` reads of its keypoints (a :class:`monocap.io.keypoints.Keypoints2D`)."""
+
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+    keypoints_2d: np.ndarray
+    confidence: np.ndarray
+
+
+class _Lifted(Protocol):
+    """What :func:`filter_lift` reads and sets of a lift's result (a :class:`monocap.pipeline.LiftResult`)."""
+
+    __dataclass_fields__: ClassVar[dict[str, Any]]
+    poses_cam: np.ndarray
+    diagnostics: dict[str, Any]
+
+
+_K = TypeVar("_K", bound=_Keypoints)
+_L = TypeVar("_L", bound=_Lifted)
+
+
+def filter_lift(spec: FilterSpec | None, fps: float, lift: Callable[[_K], _L], kp: _K) -> _L:
     """``lift(kp)`` (a :class:`monocap.pipeline.LiftResult`) with ``spec`` applied: to the 2D
     keypoints of ``kp`` (a :class:`monocap.io.keypoints.Keypoints2D`, confidence as the mask) before
     lifting, or to the lifted root-relative poses after it (and after the temporal refinement);

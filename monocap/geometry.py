@@ -7,13 +7,16 @@ the 2D ones and :func:`rotation_between` are closed forms that keep arbitrary ba
 """
 from __future__ import annotations
 
+from typing import Literal, overload
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["rotation_x", "rotation_y", "rotation_z", "rotation_2d", "rotate_2d", "euler_matrix", "rotation_between",
            "procrustes_align", "orthonormalize_rows", "random_rotation"]
 
 
-def _rot(angle, axes):
+def _rot(angle: ArrayLike, axes: tuple[int, int]) -> np.ndarray:
     a = np.asarray(angle, dtype=np.float64)
     c, s = np.cos(a), np.sin(a)
     R = np.zeros(a.shape + (3, 3))
@@ -27,34 +30,34 @@ def _rot(angle, axes):
     return R
 
 
-def rotation_x(angle) -> np.ndarray:
+def rotation_x(angle: ArrayLike) -> np.ndarray:
     """Rotations ``(..., 3, 3)`` about X by ``angle`` radians (right-handed)."""
     return _rot(angle, (1, 2))
 
 
-def rotation_y(angle) -> np.ndarray:
+def rotation_y(angle: ArrayLike) -> np.ndarray:
     """Rotations ``(..., 3, 3)`` about Y by ``angle`` radians (right-handed)."""
     return _rot(angle, (2, 0))
 
 
-def rotation_z(angle) -> np.ndarray:
+def rotation_z(angle: ArrayLike) -> np.ndarray:
     """Rotations ``(..., 3, 3)`` about Z by ``angle`` radians (right-handed)."""
     return _rot(angle, (0, 1))
 
 
-def rotation_2d(angle) -> np.ndarray:
+def rotation_2d(angle: ArrayLike) -> np.ndarray:
     """Image-plane rotations ``(..., 2, 2)`` by ``angle`` radians (counter-clockwise for Y up)."""
     a = np.asarray(angle, dtype=np.float64)
     c, s = np.cos(a), np.sin(a)
     return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
 
 
-def rotate_2d(points: np.ndarray, R: np.ndarray) -> np.ndarray:
+def rotate_2d(points: ArrayLike, R: np.ndarray) -> np.ndarray:
     """``points (N, J, 2) @ R^T`` per pose for ``R (N, 2, 2)`` (NaN for missing joints stays NaN)."""
     return np.einsum("nja,nba->njb", np.asarray(points, dtype=np.float64), R)
 
 
-def euler_matrix(axes: str, angles, *, extrinsic: bool = False) -> np.ndarray:
+def euler_matrix(axes: str, angles: ArrayLike, *, extrinsic: bool = False) -> np.ndarray:
     """Rotations ``(..., 3, 3)`` from Euler ``angles (..., len(axes))`` in radians about ``axes``
     (a string over ``xyz``, 0 to 3 letters; none gives the identity).
 
@@ -119,9 +122,23 @@ def orthonormalize_rows(M: np.ndarray) -> np.ndarray:
     return U @ Vt
 
 
-def procrustes_align(pred: np.ndarray, target: np.ndarray, *, scale: bool = True,
-                     allow_reflection: bool = False, weights: np.ndarray | None = None,
-                     return_transform: bool = False, translate: bool = True):
+@overload
+def procrustes_align(pred: ArrayLike, target: ArrayLike, *, scale: bool = True,
+                     allow_reflection: bool = False, weights: ArrayLike | None = None,
+                     return_transform: Literal[False] = False, translate: bool = True) -> np.ndarray: ...
+
+
+@overload
+def procrustes_align(pred: ArrayLike, target: ArrayLike, *, scale: bool = True,
+                     allow_reflection: bool = False, weights: ArrayLike | None = None,
+                     return_transform: Literal[True], translate: bool = True,
+                     ) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]: ...
+
+
+def procrustes_align(pred: ArrayLike, target: ArrayLike, *, scale: bool = True,
+                     allow_reflection: bool = False, weights: ArrayLike | None = None,
+                     return_transform: bool = False, translate: bool = True,
+                     ) -> np.ndarray | tuple[np.ndarray, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Similarity Procrustes: align ``pred`` to ``target`` per leading index.
 
     Minimises ``sum_j w_j ||s R p_j + t - q_j||^2`` over rotation R (det +1 unless

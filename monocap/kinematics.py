@@ -26,9 +26,11 @@ pose (the fit then re-estimates them from the sequence, step 2).
 """
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .geometry import procrustes_align, rotation_between
 from .skeleton import Skeleton
@@ -53,8 +55,8 @@ class KinematicFit:
     fit_error_mm: np.ndarray
 
 
-def chain_forward(parents, offsets: np.ndarray, root: np.ndarray, local_rot: np.ndarray, *,
-                  order=None, own_frame: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def chain_forward(parents: Sequence[int] | np.ndarray, offsets: ArrayLike, root: ArrayLike, local_rot: ArrayLike, *,
+                  order: Iterable[int] | None = None, own_frame: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Forward kinematics of a kinematic chain: ``(positions (T, N, 3), global rotations (T, N, 3, 3))``.
 
     ``parents[j]`` is joint ``j``'s parent (< 0 for a root); ``local_rot (T, N, 3, 3)`` its rotation
@@ -83,7 +85,7 @@ def chain_forward(parents, offsets: np.ndarray, root: np.ndarray, local_rot: np.
     return P, G
 
 
-def forward_kinematics(skeleton: Skeleton, offsets: np.ndarray, root: np.ndarray, global_rot: np.ndarray) -> np.ndarray:
+def forward_kinematics(skeleton: Skeleton, offsets: ArrayLike, root: ArrayLike, global_rot: ArrayLike) -> np.ndarray:
     """Positions ``(T, J, 3)`` from rest ``offsets (J, 3)``, ``root (T, 3)`` and global rotations
     ``(T, J, 3, 3)`` (:func:`chain_forward` with each joint's local rotation taken from them)."""
     parents = np.asarray(skeleton.parents)
@@ -93,7 +95,7 @@ def forward_kinematics(skeleton: Skeleton, offsets: np.ndarray, root: np.ndarray
     return chain_forward(skeleton.parents, offsets, root, local)[0]
 
 
-def limb_roles(skeleton: Skeleton, pose: np.ndarray | None = None) -> tuple[str, ...]:
+def limb_roles(skeleton: Skeleton, pose: ArrayLike | None = None) -> tuple[str, ...]:
     """The role of each joint's bone (the bone from its parent): ``root``, ``central`` (neither end
     is a left/right joint: spine, neck, head), ``girdle`` (a left/right joint on a central one: hip,
     shoulder, clavicle), ``arm`` or ``leg`` (a left/right joint on a left/right joint; an arm when
@@ -118,7 +120,7 @@ def limb_roles(skeleton: Skeleton, pose: np.ndarray | None = None) -> tuple[str,
     return tuple(roles)
 
 
-def t_pose(skeleton: Skeleton, pose: np.ndarray | None = None) -> np.ndarray:
+def t_pose(skeleton: Skeleton, pose: ArrayLike | None = None) -> np.ndarray:
     """A standing T-pose ``(J, 3)`` (metres, Y up, facing +Z, left at +X, root at the origin) with
     the bone lengths of ``pose`` (default the skeleton's rest pose, a mean standing pose).
 
@@ -159,7 +161,7 @@ def foot_joints(skeleton: Skeleton) -> list[int]:
     return feet or list(range(skeleton.num_joints))
 
 
-def floor_height(poses: np.ndarray, skeleton: Skeleton) -> float:
+def floor_height(poses: ArrayLike, skeleton: Skeleton) -> float:
     """The height (Y, the units of ``poses (T, J, 3)``) of the lowest foot joint over the whole
     sequence (:func:`foot_joints`), ignoring non-finite frames: subtract it from Y to stand the
     person on ``y = 0``.  0.0 when no frame is finite."""
@@ -168,7 +170,7 @@ def floor_height(poses: np.ndarray, skeleton: Skeleton) -> float:
     return float(y.min()) if y.size else 0.0
 
 
-def fit_kinematics(poses: np.ndarray, skeleton: Skeleton, rest_pose: np.ndarray | None = None) -> KinematicFit:
+def fit_kinematics(poses: ArrayLike, skeleton: Skeleton, rest_pose: ArrayLike | None = None) -> KinematicFit:
     """Fit a constant-length skeleton with joint rotations to ``poses (T, J, 3)`` (see module doc).
 
     ``rest_pose`` ``(J, 3)`` gives the bone directions of the zero-rotation pose; default the

@@ -5,7 +5,10 @@ functions return ``(...)`` arrays; take the mean over frames for a sequence numb
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .geometry import procrustes_align
 from .skeleton import Skeleton, bone_lengths
@@ -18,7 +21,7 @@ _M_TO_MM = 1000.0
 _TOL_MM = 1e-6
 
 
-def _check(pred, gt):
+def _check(pred: ArrayLike, gt: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     pred = np.asarray(pred, dtype=np.float64)
     gt = np.asarray(gt, dtype=np.float64)
     if pred.shape != gt.shape or pred.ndim < 2 or pred.shape[-1] != 3:
@@ -26,7 +29,7 @@ def _check(pred, gt):
     return pred, gt
 
 
-def _mean_dist(a, b, mask):
+def _mean_dist(a: np.ndarray, b: np.ndarray, mask: ArrayLike | None) -> np.ndarray:
     d = np.linalg.norm(a - b, axis=-1)
     if mask is None:
         return d.mean(-1) * _M_TO_MM
@@ -34,19 +37,19 @@ def _mean_dist(a, b, mask):
     return (d * m).sum(-1) / np.maximum(m.sum(-1), 1) * _M_TO_MM
 
 
-def mpjpe(pred, gt, root: int | None = 0, mask=None) -> np.ndarray:
+def mpjpe(pred: ArrayLike, gt: ArrayLike, root: int | None = 0, mask: ArrayLike | None = None) -> np.ndarray:
     """Protocol I: mean joint distance (mm) after subtracting the root joint, per pose ``(...)``.
 
     ``root=None`` compares absolute positions. ``mask`` ``(..., J)`` selects evaluated joints.
     """
-    pred, gt = _check(pred, gt)
+    p, g = _check(pred, gt)
     if root is not None:
-        pred = pred - pred[..., root:root + 1, :]
-        gt = gt - gt[..., root:root + 1, :]
-    return _mean_dist(pred, gt, mask)
+        p = p - p[..., root:root + 1, :]
+        g = g - g[..., root:root + 1, :]
+    return _mean_dist(p, g, mask)
 
 
-def pa_mpjpe(pred, gt, allow_reflection: bool = False, mask=None) -> np.ndarray:
+def pa_mpjpe(pred: ArrayLike, gt: ArrayLike, allow_reflection: bool = False, mask: ArrayLike | None = None) -> np.ndarray:
     """Protocol II ("3DPE"): per-pose similarity Procrustes, then MPJPE (mm), ``(...)``.
 
     Proper rotations by default; ``allow_reflection=True`` matches the author's released code.
@@ -56,7 +59,7 @@ def pa_mpjpe(pred, gt, allow_reflection: bool = False, mask=None) -> np.ndarray:
     return _mean_dist(aligned, gt, mask)
 
 
-def n_mpjpe(pred, gt, root: int = 0, mask=None) -> np.ndarray:
+def n_mpjpe(pred: ArrayLike, gt: ArrayLike, root: int = 0, mask: ArrayLike | None = None) -> np.ndarray:
     """Scale-only alignment of the root-relative pose (Rhodin et al. 2018), MPJPE in mm."""
     pred, gt = _check(pred, gt)
     p = pred - pred[..., root:root + 1, :]
@@ -65,18 +68,18 @@ def n_mpjpe(pred, gt, root: int = 0, mask=None) -> np.ndarray:
     return _mean_dist(s[..., None, None] * p, g, mask)
 
 
-def _pa_dists(pred, gt, allow_reflection=False):
+def _pa_dists(pred: ArrayLike, gt: ArrayLike, allow_reflection: bool = False) -> np.ndarray:
     pred, gt = _check(pred, gt)
     aligned = procrustes_align(pred, gt, allow_reflection=allow_reflection)
     return np.linalg.norm(aligned - gt, axis=-1) * _M_TO_MM
 
 
-def pck3d(pred, gt, threshold_mm: float = 150.0, allow_reflection: bool = False) -> float:
+def pck3d(pred: ArrayLike, gt: ArrayLike, threshold_mm: float = 150.0, allow_reflection: bool = False) -> float:
     """% of joints within ``threshold_mm`` after PA alignment (over all poses and joints)."""
     return float((_pa_dists(pred, gt, allow_reflection) <= threshold_mm + _TOL_MM).mean() * 100.0)
 
 
-def auc(pred, gt, max_mm: float = 150.0, steps: int = 31, allow_reflection: bool = False) -> float:
+def auc(pred: ArrayLike, gt: ArrayLike, max_mm: float = 150.0, steps: int = 31, allow_reflection: bool = False) -> float:
     """Mean PCK3D (%) over thresholds ``linspace(0, max_mm, steps)`` after PA alignment."""
     d = _pa_dists(pred, gt, allow_reflection)
     ths = np.linspace(0.0, max_mm, steps)
@@ -87,7 +90,7 @@ _SYM_LIMBS = (("LShoulder", "LElbow", "RShoulder", "RElbow"), ("LElbow", "LWrist
               ("LHip", "LKnee", "RHip", "RKnee"), ("LKnee", "LFoot", "RKnee", "RFoot"))
 
 
-def symmetry_error(poses, skeleton: Skeleton) -> np.ndarray:
+def symmetry_error(poses: ArrayLike, skeleton: Skeleton) -> np.ndarray:
     """Sec. 5.8.3: per pose, sum over upper arm, lower arm, thigh, shin of |left - right| length, mm.
 
     Works for any skeleton with h36m17 joint names; for others, on all left/right bone pairs.
@@ -101,7 +104,7 @@ def symmetry_error(poses, skeleton: Skeleton) -> np.ndarray:
         if not pairs:
             raise ValueError(f"skeleton {skeleton.name!r} has no left/right bone pairs for a symmetry error")
         return sum(np.abs(L[..., a] - L[..., b]) for a, b in pairs) * _M_TO_MM
-    out = 0.0
+    out = np.zeros(poses.shape[:-2])
     for a, b, c, d in idx:
         l = np.linalg.norm(poses[..., a, :] - poses[..., b, :], axis=-1)
         r = np.linalg.norm(poses[..., c, :] - poses[..., d, :], axis=-1)
@@ -109,7 +112,7 @@ def symmetry_error(poses, skeleton: Skeleton) -> np.ndarray:
     return out * _M_TO_MM
 
 
-def bone_length_std(poses, skeleton: Skeleton, scale_normalise: bool = True) -> np.ndarray:
+def bone_length_std(poses: ArrayLike, skeleton: Skeleton, scale_normalise: bool = True) -> np.ndarray:
     """Std over time of each bone length (mm), ``(b,)`` for a sequence ``(T, J, 3)``.
 
     With ``scale_normalise`` each frame is first scaled to the sequence's mean total bone length,
@@ -122,7 +125,7 @@ def bone_length_std(poses, skeleton: Skeleton, scale_normalise: bool = True) -> 
     return L.std(0) * _M_TO_MM
 
 
-def acceleration_error(pred, gt) -> np.ndarray:
+def acceleration_error(pred: ArrayLike, gt: ArrayLike) -> np.ndarray:
     """Per-frame mean joint distance of the second temporal differences (mm / frame^2) of two
     sequences ``(T, J, 3)`` in metres, ``(T - 2,)`` (as VideoPose3D's acceleration error); the
     poses are compared as given (no alignment)."""
@@ -134,14 +137,14 @@ def acceleration_error(pred, gt) -> np.ndarray:
     return np.linalg.norm(a - b, axis=-1).mean(-1) * _M_TO_MM
 
 
-def thesis_error_e(W_in, W_rec) -> float:
+def thesis_error_e(W_in: ArrayLike, W_rec: ArrayLike) -> float:
     """Eq. 4.26: ``||W_in - W_rec||_F / f`` for a sequence ``(f, J, 3)``, in the input unit."""
     W_in, W_rec = _check(W_in, W_rec)
     return float(np.linalg.norm(W_in - W_rec) / W_in.shape[0])
 
 
-def evaluate_all(pred, gt, skeleton: Skeleton, allow_reflection: bool = False,
-                 joints=None) -> dict[str, float]:
+def evaluate_all(pred: ArrayLike, gt: ArrayLike, skeleton: Skeleton, allow_reflection: bool = False,
+                 joints: Iterable[int] | None = None) -> dict[str, float]:
     """Sequence-level metrics (means over frames) as a flat dict of floats, errors in mm.
 
     ``joints``: indices of the joints the error metrics compare (default all; e.g. without the

@@ -24,9 +24,10 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import InputError, describe_value
 
@@ -186,7 +187,7 @@ class Skeleton:
 
     def with_extra_bones(self, extra: Sequence[Sequence[int]]) -> "Skeleton":
         return Skeleton(self.name, self.joints, self.parents, self.left, self.right,
-                        tuple(self.extra_bones) + tuple(tuple(int(v) for v in b) for b in extra),
+                        tuple(self.extra_bones) + tuple((int(a), int(b)) for a, b in extra),
                         self.rest_pose)
 
     def __repr__(self) -> str:
@@ -216,14 +217,14 @@ def _kcs_d(sk: Skeleton) -> np.ndarray:
     return D
 
 
-def bones_from_poses(poses: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+def bones_from_poses(poses: ArrayLike, skeleton: Skeleton) -> np.ndarray:
     """Bone vectors ``(..., b, d)`` of poses ``(..., J, d)`` (Eq. 4.35, ``B = X C``)."""
     poses = np.asarray(poses)
     _check_joints(poses, skeleton, "poses")
     return np.einsum("jb,...jd->...bd", skeleton.C, poses)
 
 
-def poses_from_bones(bones: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+def poses_from_bones(bones: ArrayLike, skeleton: Skeleton) -> np.ndarray:
     """Root-relative poses ``(..., J, d)`` from bones ``(..., b, d)`` (Eq. 4.36, ``X = B D``)."""
     bones = np.asarray(bones)
     if bones.ndim < 2 or bones.shape[-2] != skeleton.num_bones:
@@ -232,13 +233,13 @@ def poses_from_bones(bones: np.ndarray, skeleton: Skeleton) -> np.ndarray:
     return np.einsum("bj,...bd->...jd", skeleton.D, bones)
 
 
-def kcs_psi(poses: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+def kcs_psi(poses: ArrayLike, skeleton: Skeleton) -> np.ndarray:
     """KCS matrix ``Psi = B^T B`` ``(..., b, b)`` (Eq. 4.37) of poses ``(..., J, 3)``."""
     B = bones_from_poses(poses, skeleton)
     return B @ np.swapaxes(B, -1, -2)
 
 
-def bone_lengths(poses: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+def bone_lengths(poses: ArrayLike, skeleton: Skeleton) -> np.ndarray:
     """Bone lengths ``(..., b)`` of poses ``(..., J, d)``, in the poses' unit."""
     return np.linalg.norm(bones_from_poses(poses, skeleton), axis=-1)
 
@@ -310,7 +311,7 @@ def _lr_by_name(names: Sequence[str]) -> tuple[tuple[int, ...], tuple[int, ...]]
     return tuple(left), tuple(right)
 
 
-def _drop_end_sites(names, parents):
+def _drop_end_sites(names: Sequence[str], parents: Sequence[int]) -> tuple[tuple[str, ...], tuple[int, ...]]:
     keep = [i for i, n in enumerate(names) if not n.endswith("_end")]
     new = {o: k for k, o in enumerate(keep)}
     return tuple(names[i] for i in keep), tuple(-1 if parents[i] == -1 else new[parents[i]] for i in keep)
@@ -319,7 +320,7 @@ def _drop_end_sites(names, parents):
 _CMU31_NAMES, _CMU31_PARENTS = _drop_end_sites(CMU38_NAMES, _CMU38_PARENTS)
 
 
-def _builtin_defs() -> dict[str, dict]:
+def _builtin_defs() -> dict[str, dict[str, Any]]:
     return {
         "h36m32": dict(joints=_H36M32_NAMES, parents=_H36M32_PARENTS, left=_H36M32_LEFT, right=_H36M32_RIGHT),
         "h36m17": dict(joints=H36M17_NAMES, parents=_H36M17_PARENTS, left=(4, 5, 6, 11, 12, 13),
@@ -365,14 +366,14 @@ def get_skeleton(name: str) -> Skeleton:
     return Skeleton(name=name, rest_pose=_mean_poses().get(name), **defs[name])
 
 
-def _json_list(d: dict, key: str, source: str, default=()) -> list:
+def _json_list(d: dict[str, Any], key: str, source: str, default: Sequence[Any] = ()) -> list[Any]:
     value = d.get(key, default)
     if not isinstance(value, (list, tuple, np.ndarray)):
         raise InputError(f"{source}: {key!r} must be a list, got {describe_value(value)}")
     return list(value)
 
 
-def _joint_ref(value, where: str, index: dict[str, int], source: str, *, root_ok: bool = False) -> int:
+def _joint_ref(value: object, where: str, index: dict[str, int], source: str, *, root_ok: bool = False) -> int:
     """A joint given by index or by name (``None`` or -1 for the root where ``root_ok``)."""
     if root_ok and value is None:
         return -1
@@ -417,7 +418,7 @@ def builtin_mismatch(skeleton: Skeleton) -> str | None:
             f"from it ({what}); give the custom skeleton another name")
 
 
-def skeleton_from_json(text_or_dict: str | dict, source: str = "skeleton JSON") -> Skeleton:
+def skeleton_from_json(text_or_dict: str | dict[str, Any], source: str = "skeleton JSON") -> Skeleton:
     """A custom skeleton from ``{"name", "joints", "parents", "left", "right", "extra_bones",
     "rest_pose"}`` (all but name/joints/parents optional).
 
@@ -446,11 +447,12 @@ def skeleton_from_json(text_or_dict: str | dict, source: str = "skeleton JSON") 
                     for i, v in enumerate(_json_list(d, "parents", source)))
     left, right = (tuple(_joint_ref(v, f"{key!r}[{i}]", index, source)
                          for i, v in enumerate(_json_list(d, key, source))) for key in ("left", "right"))
-    extra = []
+    extra: list[tuple[int, int]] = []
     for k, b in enumerate(_json_list(d, "extra_bones", source)):
         if not isinstance(b, (list, tuple, np.ndarray)) or len(b) != 2:
             raise InputError(f"{source}: 'extra_bones'[{k}] must be a pair of joints, got {describe_value(b)}")
-        extra.append(tuple(_joint_ref(v, f"'extra_bones'[{k}][{m}]", index, source) for m, v in enumerate(b)))
+        i, j = (_joint_ref(v, f"'extra_bones'[{k}][{m}]", index, source) for m, v in enumerate(b))
+        extra.append((i, j))
     try:
         sk = Skeleton(
             name=str(d.get("name", "custom")), joints=joints, parents=parents, left=left, right=right,
@@ -519,7 +521,8 @@ def _map(source: str, target: str, spec: Sequence[tuple[str, Sequence[str] | str
     src = get_skeleton(source)
     tgt = get_skeleton(target)
     by_target = {t: (s, note) for t, s, note in spec}
-    rows, doc = [], []
+    rows: list[tuple[tuple[int, float], ...]] = []
+    doc: list[str] = []
     for name in tgt.joints:
         s, note = by_target[name]
         if s is None:
@@ -533,7 +536,7 @@ def _map(source: str, target: str, spec: Sequence[tuple[str, Sequence[str] | str
     return JointMap(source, target, tuple(rows), tuple(doc))
 
 
-_MAP_SPECS: dict[tuple[str, str], list] = {
+_MAP_SPECS: dict[tuple[str, str], list[tuple[str, Sequence[str] | str | None, str]]] = {
     ("h36m32", "h36m17"): [(H36M17_NAMES[k], _H36M32_NAMES[i], "") for k, i in enumerate(H36M32_TO_17)],
     # The thesis's (RepNet's) SH <-> H36M correspondence, checked on the data (median image distance
     # of SH detections to projected H36M joints, S1/S5/S9, 4 cameras): MPII thorax -> H36M Thorax
@@ -613,7 +616,8 @@ def get_joint_map(source: str, target: str) -> JointMap:
         # Same as cmu38 but the H36M head top (CMU Head_end) is not available without end sites.
         m38 = get_joint_map("cmu38", "h36m17")
         n38, n31 = CMU38_NAMES, _CMU31_NAMES
-        rows, doc = [], []
+        rows: list[tuple[tuple[int, float], ...]] = []
+        doc: list[str] = []
         for row, line in zip(m38.rows, m38.doc):
             if all(not n38[s].endswith("_end") for s, _ in row):
                 rows.append(tuple((n31.index(n38[s]), w) for s, w in row))
@@ -640,8 +644,8 @@ def _map_name(skeleton: str | Skeleton, what: str) -> str:
     return skeleton
 
 
-def convert(points: np.ndarray, source: str | Skeleton, target: str | Skeleton,
-            confidence: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def convert(points: ArrayLike, source: str | Skeleton, target: str | Skeleton,
+            confidence: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Convert keypoints ``(..., J_src, d)`` between joint sets.
 
     ``source`` and ``target`` are built-in names or :class:`Skeleton` objects; a Skeleton that

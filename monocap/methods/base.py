@@ -9,9 +9,12 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InputError
 from ..skeleton import Skeleton
@@ -22,9 +25,12 @@ __all__ = ["Reconstruction", "check_observations", "InputError", "single_blas_th
 #: the environment variables that fix BLAS / OpenMP thread pools when a process starts
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
 
 @contextlib.contextmanager
-def single_thread_environment():
+def single_thread_environment() -> Iterator[None]:
     """Set :data:`THREAD_VARS` to 1 for processes started inside the block (a spawned worker reads
     them before it imports numpy or torch), and restore them after."""
     saved = {k: os.environ.get(k) for k in THREAD_VARS}
@@ -39,7 +45,7 @@ def single_thread_environment():
                 os.environ[k] = v
 
 
-def single_blas_thread(fn):
+def single_blas_thread(fn: Callable[_P, _R]) -> Callable[_P, _R]:
     """Run ``fn`` with BLAS limited to one thread (threadpoolctl).
 
     The methods' matrices are tiny (a 48 x 48 ``eigh`` takes 0.4 ms on one OpenBLAS thread and
@@ -47,7 +53,7 @@ def single_blas_thread(fn):
     processes instead (``monocap.bench.common.parallel_map``).
     """
     @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
+    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> _R:
         try:
             from threadpoolctl import threadpool_limits
         except ImportError:  # a speed-up only
@@ -75,7 +81,7 @@ class Reconstruction:
     cameras: np.ndarray
     translations: np.ndarray
     skeleton: Skeleton
-    diagnostics: dict = field(default_factory=dict)
+    diagnostics: dict[str, Any] = field(default_factory=dict)
 
     @property
     def poses_camera(self) -> np.ndarray:
@@ -90,8 +96,9 @@ class Reconstruction:
         return weak_perspective_project(self.poses_3d, self.cameras, self.translations)
 
 
-def check_observations(keypoints_2d, skeleton: Skeleton, confidence=None, *, min_frames: int = 2,
-                       name: str = "keypoints_2d", allow_unobserved: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def check_observations(keypoints_2d: ArrayLike, skeleton: Skeleton, confidence: ArrayLike | None = None, *,
+                       min_frames: int = 2, name: str = "keypoints_2d",
+                       allow_unobserved: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Validate ``(T, J, 2)`` keypoints and ``(T, J)`` confidence against ``skeleton``.
 
     Non-finite coordinates are an error unless their confidence is 0 (then they are treated as
@@ -138,7 +145,7 @@ def check_observations(keypoints_2d, skeleton: Skeleton, confidence=None, *, min
     return W, m
 
 
-def unobserved_joints(mask: np.ndarray, skeleton: Skeleton) -> list[str]:
+def unobserved_joints(mask: ArrayLike, skeleton: Skeleton) -> list[str]:
     """Names of the joints with confidence 0 in every frame of ``mask (T, J)``: a method that accepts
     them (``allow_unobserved``) fills them from its prior; they are not scored as observed."""
     return [skeleton.joints[j] for j in np.flatnonzero((np.asarray(mask) > 0).sum(0) == 0)]

@@ -39,9 +39,9 @@ def detector_available() -> bool:
 
 def missing_mediapipe_message(what: str = "2D detection", python: tuple[int, int] | None = None) -> str:
     """Why ``what`` cannot run without mediapipe, and what to do, for this Python (or ``python``)."""
-    python = tuple(python or sys.version_info[:2])
-    py = f"{python[0]}.{python[1]}"
-    if python >= (3, 13):
+    version = tuple(python or sys.version_info[:2])
+    py = f"{version[0]}.{version[1]}"
+    if version >= (3, 13):
         return (f"{what} needs MediaPipe, and mediapipe 0.10.14 (the last release whose wheel holds the BlazePose "
                 f"full model) has no wheel for Python {py}: give a keypoint file instead ({_KEYPOINT_FILES}), or "
                 f"install monocap in a Python 3.10-3.12 environment with pip install 'monocap[detect]'")

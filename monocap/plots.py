@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .io.atomic import atomic_write
 
@@ -25,7 +26,7 @@ def _pyplot():
     return plt
 
 
-def plot_series(path: str | Path, series: Mapping[str, tuple[Sequence[float], Sequence[float]]], *,
+def plot_series(path: str | Path, series: Mapping[str, tuple[ArrayLike, ArrayLike]], *,
                 title: str, xlabel: str, ylabel: str, logx: bool = False) -> Path:
     """Line plot of ``{label: (x, y)}`` to ``path`` (PNG)."""
     plt = _pyplot()

@@ -20,7 +20,7 @@ import os
 import subprocess
 import tempfile
 from pathlib import Path
-from typing import Iterable
+from typing import Any, Iterable
 
 import numpy as np
 
@@ -92,7 +92,9 @@ class _Video:
         elif self.encoder is None:
             log.warning("render: no imageio-ffmpeg, so no H.264 encoder; writing the video with OpenCV's MPEG-4 "
                         "part 2 (mp4v), which most web browsers do not play (pip install imageio-ffmpeg)")
-        self.path, self.writer = path, None
+        self.path = path
+        self.writer: Any = None         # a cv2.VideoWriter or an imageio-ffmpeg frame generator
+        self.tmp: str | None
         fd, self.tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent, prefix=f".{path.stem}.")
         os.close(fd)
         try:
@@ -133,11 +135,13 @@ class _Video:
 
     def commit(self) -> Path:
         self._close()
-        with open(self.tmp, "rb") as fh:        # on disk before the rename, as atomic_write does
+        tmp = self.tmp
+        assert tmp is not None, "_Video.commit after commit or abort"
+        with open(tmp, "rb") as fh:             # on disk before the rename, as atomic_write does
             os.fsync(fh.fileno())
         # mkstemp makes the file 0600; give the video what every other output gets (atomic_write)
-        os.chmod(self.tmp, _default_mode(self.path))
-        os.replace(self.tmp, self.path)
+        os.chmod(tmp, _default_mode(self.path))
+        os.replace(tmp, self.path)
         self.tmp = None
         _fsync_dir(self.path.parent)
         return self.path

@@ -243,14 +243,14 @@ def track_people(points: Sequence[np.ndarray], confidence: Sequence[np.ndarray],
                 matched[c] = True
         taken = list(np.flatnonzero(matched))
         new = []
-        for c in sorted(np.flatnonzero(~matched), key=lambda c: -det_size[c]):
+        for cand in sorted(np.flatnonzero(~matched), key=lambda cand: -det_size[cand]):
             if taken:
-                near = _costs(det[taken], det_ok[taken], det_size[taken], det[c:c + 1], det_ok[c:c + 1])[:, 0]
+                near = _costs(det[taken], det_ok[taken], det_size[taken], det[cand:cand + 1], det_ok[cand:cand + 1])[:, 0]
                 if (near < duplicate).any():
                     continue
-            taken.append(c)
-            new.append(c)
-            hits.append([(t, int(usable[c]))])
+            taken.append(cand)
+            new.append(cand)
+            hits.append([(t, int(usable[cand]))])
         if new:
             X, OK = np.concatenate([X, det[new]]), np.concatenate([OK, det_ok[new]])
             V, S = np.concatenate([V, np.zeros((len(new), 2))]), np.concatenate([S, det_size[new]])

@@ -130,7 +130,7 @@ _CSP = "default-src 'none'; script-src '{hash}'; style-src 'unsafe-inline'; base
 # json.dumps leaves <, > and & as they are inside strings, where "</script>" or "<!--" would end or
 # change the <script> element; U+2028/U+2029 (raw only if ensure_ascii is ever turned off) end a
 # line inside a string literal in pre-2019 JavaScript.
-_SCRIPT_UNSAFE = {"<": "\\u003c", ">": "\\u003e", "&": "\\u0026", "\u2028": "\\u2028", "\u2029": "\\u2029"}
+_SCRIPT_UNSAFE: dict[str, str | int | None] = {"<": "\\u003c", ">": "\\u003e", "&": "\\u0026", "\u2028": "\\u2028", "\u2029": "\\u2029"}
 
 
 def _json_for_script(obj) -> str:

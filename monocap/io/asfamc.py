@@ -26,6 +26,7 @@ import re
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -177,9 +178,10 @@ def read_asf(path: str | Path) -> AsfSkeleton:
     name, length_unit, angle_unit = "", 1.0, "deg"
     root_order: tuple[str, ...] = ("tx", "ty", "tz", "rx", "ry", "rz")
     root_axis, root_pos, root_ori_raw = "XYZ", np.zeros(3), np.zeros(3)
-    raw_bones: list[dict] = []
+    raw_bones: list[dict[str, Any]] = []
     children: dict[str, list[str]] = {}
-    section, bone, seen_bonedata = "", None, False
+    bone: dict[str, Any] | None = None
+    section, seen_bonedata = "", False
 
     for n, line in enumerate(lines, start=1):
         s = line.split("#", 1)[0].strip()

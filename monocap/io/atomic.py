@@ -57,7 +57,7 @@ def atomic_write(path: str | os.PathLike, writer: Callable[[IO[Any]], Any], *, t
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     tmp = Path(tmp_name)
     try:
-        with os.fdopen(fd, "w" if text else "wb", **({"encoding": encoding} if text else {})) as fh:
+        with (os.fdopen(fd, "w", encoding=encoding) if text else os.fdopen(fd, "wb")) as fh:
             writer(fh)
             fh.flush()
             os.fsync(fh.fileno())

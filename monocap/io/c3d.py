@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -50,7 +51,7 @@ def write_c3d(path: str | os.PathLike, positions_m: np.ndarray, markers, fps: fl
     if not (np.isfinite(fps) and fps > 0):
         raise InputError(f"write_c3d: fps must be positive, got {fps!r}")
     T, M = X.shape[:2]
-    ok = np.isfinite(X).all(-1)                                      # (T, M)
+    ok = cast(np.ndarray, np.isfinite(X).all(-1))                    # (T, M)
     pts = np.ones((4, M, T))                                         # ezc3d: (XYZ1, points, frames)
     pts[:3] = np.where(ok[..., None], X * 1000.0, 0.0).transpose(2, 1, 0)
     residuals = np.where(ok, 0.0, -1.0).T[None]                      # (1, points, frames)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import re
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -273,7 +274,8 @@ def read_openpose_people(path: str | Path) -> People2D:
     files = sorted(path.glob("*.json"), key=lambda p: _natural_key(p.name)) if path.is_dir() else [path]
     if not files:
         raise InputError(f"{path}: no *.json files (expected OpenPose --write_json output)")
-    cands, layout_j = [], None
+    cands: list[list[tuple[np.ndarray, np.ndarray]]] = []
+    layout_j = None
     failed_read: dict[int, str] = {}
     for t, f in enumerate(files):
         try:
@@ -412,7 +414,7 @@ def write_openpose(folder: str | Path, keypoints_2d: np.ndarray, confidence: np.
         doc = {"version": 1.3, "people": [] if C[t].max() <= 0 else [{"person_id": [-1],
                                                                      "pose_keypoints_2d": np.round(flat, 4).tolist()}]}
         f = folder / f"{stem}_{t:012d}_keypoints.json"
-        atomic_write(f, lambda fh, doc=doc: json.dump(doc, fh), text=True)
+        atomic_write(f, functools.partial(json.dump, doc), text=True)
         out.append(f)
     return out
 

@@ -57,7 +57,7 @@ def _same_as_builtin(sk: Skeleton) -> bool:
         return False
     if (sk.rest_pose is None) != (ref.rest_pose is None):
         return False
-    return sk.rest_pose is None or bool(np.allclose(sk.rest_pose, ref.rest_pose, atol=1e-6))
+    return sk.rest_pose is None or (ref.rest_pose is not None and bool(np.allclose(sk.rest_pose, ref.rest_pose, atol=1e-6)))
 
 
 def _skeleton_string(skeleton: Skeleton | str, where: str) -> tuple[str, Skeleton]:
@@ -194,7 +194,8 @@ def save_monocap_npz(path: str | os.PathLike, *, keypoints_2d: np.ndarray | None
             raise InputError(f"{where}: extra array {key!r} holds Python objects; only numeric or string "
                              f"arrays can be stored (files are read without pickle)")
         arrays[key] = arr
-    return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
+    # (numpy's stub: a key of **arrays could be savez_compressed's own allow_pickle flag)
+    return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))  # type: ignore[arg-type]
 
 
 #: The largest array :func:`load_monocap_npz` allocates (a monocap file of 8 GiB would hold
@@ -263,6 +264,7 @@ def _read_arrays(path: Path) -> dict[str, np.ndarray]:
         raise InputError(f"{where}: is a single .npy array, not a monocap .npz archive")
     raw: dict[str, np.ndarray] = {}
     with z:
+        assert z.zip is not None            # an NpzFile from np.load holds its open archive
         for info in z.zip.infolist():
             # np.load names a member "x.npy" as "x" (NpzFile.files)
             key = info.filename.removesuffix(".npy")

@@ -28,6 +28,7 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -95,7 +96,7 @@ def write_trc(path: str | os.PathLike, positions_m: np.ndarray, markers, fps: fl
             "\t\t" + "".join(f"X{i}\tY{i}\tZ{i}\t" for i in range(1, M + 1)),
             ""]
     V = X * _UNITS_PER_M[units]
-    ok = np.isfinite(V).all(-1)                                             # (T, M)
+    ok = cast(np.ndarray, np.isfinite(V).all(-1))                           # (T, M)
     cells = np.char.mod(f"%.{decimals}f", np.where(ok[..., None], V, 0.0))  # (T, M, 3)
     cells = np.where(ok[..., None], cells, "")
     times = np.char.mod("%.6f", np.arange(T) / float(fps))
@@ -163,7 +164,7 @@ def read_trc(path: str | os.PathLike) -> TRCData:
                              f"(Frame#, Time, X/Y/Z of {n_markers} markers)")
         rows.append((n + 1, cells))
     F, tt = np.zeros(len(rows), dtype=np.int64), np.zeros(len(rows))
-    P = np.full((len(rows), n_markers * 3), np.nan)
+    P: np.ndarray = np.full((len(rows), n_markers * 3), np.nan)
     for r, (line_no, cells) in enumerate(rows):
         try:
             F[r], tt[r] = int(cells[0]), float(cells[1])

@@ -1,5 +1,7 @@
 """Reconstruction methods.  Each takes ``(keypoints_2d, skeleton, confidence=None, **options)`` and
 returns a :class:`~monocap.methods.base.Reconstruction`; :data:`METHODS` maps CLI names to them."""
+from collections.abc import Callable
+
 from ..errors import InputError
 from .base import Reconstruction, check_observations
 from .baselines import reconstruct_mean_depth, reconstruct_mean_pose
@@ -8,7 +10,7 @@ from .nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from .pca import reconstruct_pca, reconstruct_pca_auto, reconstruct_pca_periodic
 from .repnet import reconstruct_repnet, reconstruct_supervised
 
-METHODS = {
+METHODS: dict[str, Callable[..., Reconstruction]] = {
     "kcs": reconstruct_kcs,
     "mean-pose": reconstruct_mean_pose,
     "mean-depth": reconstruct_mean_depth,

@@ -194,8 +194,9 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
                 # gradient of w/4 sum (|x_a - x_b|^2 - l^2)^2, the extra links' length constancy
                 d = Xy[:, ea] - Xy[:, eb]
                 gd = w_extra * ((d ** 2).sum(-1) - le2)[..., None] * d
-                np.add.at(gX, (slice(None), ea), gd)
-                np.add.at(gX, (slice(None), eb), -gd)
+                # numpy's stub types ufunc.at's indices as integer arrays only; a tuple index is valid
+                np.add.at(gX, (slice(None), ea), gd)        # type: ignore[arg-type]
+                np.add.at(gX, (slice(None), eb), -gd)       # type: ignore[arg-type]
             gB = (Dm @ gX).reshape(T, -1)
             dB_new, rank = _svt(Y - gB / L, lam_used / L)
             a_new = (1 + np.sqrt(1 + 4 * a * a)) / 2

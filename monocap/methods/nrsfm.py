@@ -72,6 +72,7 @@ the observed entries, so a missing joint is placed by the low-rank model.
 from __future__ import annotations
 
 import time
+from typing import cast
 
 import numpy as np
 
@@ -95,7 +96,8 @@ def _complete(W: np.ndarray, m: np.ndarray, rank: int, iterations: int = 50, tol
     """
     obs = m > 0
     t = (W * obs[..., None]).sum(1) / np.maximum(obs.sum(1), 1)[:, None]
-    t = np.where(obs.any(1)[:, None], t, np.nanmean(np.where(obs.any(1)[:, None], t, np.nan), 0))
+    seen = cast(np.ndarray, obs.any(1))[:, None]
+    t = np.where(seen, t, np.nanmean(np.where(seen, t, np.nan), 0))
     Wf = np.where(obs[..., None], W, t[:, None])
     if obs.all():
         return Wf, Wf.mean(1)
@@ -446,9 +448,12 @@ def reconstruct_dai(keypoints_2d, skeleton: Skeleton, confidence=None, *, k: int
     _check_rank("k", k, min(2 * T, J) // 3, "3K must not exceed 2 x frames or the joint count")
     if not mu > 0 or int(iterations) != iterations or iterations < 1:
         raise InputError(f"mu must be > 0 and iterations a positive integer, got mu={mu!r}, iterations={iterations!r}")
+    if isinstance(impute_passes, bool) or int(impute_passes) != impute_passes or impute_passes < 1:
+        # (0 passes left X and R unset: an AttributeError on None when a joint was missing)
+        raise InputError(f"impute_passes must be a positive integer, got {impute_passes!r}")
     Wf, t = _complete(W, m, min(impute_rank, J, 2 * T), impute_iterations)
     passes = 1 if (m > 0).all() else int(impute_passes)
-    X = R = None
+    X = R = np.zeros(0)            # set by the first pass (passes >= 1)
     for p in range(passes):
         if p:   # re-impute the missing entries with the previous pass's reprojection
             Wf = np.where(m[..., None] > 0, W, weak_perspective_project(X, R, t))

@@ -212,7 +212,8 @@ def save_basis(basis: PoseBasis, path: str | os.PathLike) -> Path:
     arrays = {"mean": basis.mean, "components": basis.components, "explained_variance": basis.explained_variance,
               "total_variance": np.asarray(basis.total_variance), "skeleton": np.asarray(sk_text),
               "sources": np.asarray(list(basis.sources), dtype=str) if basis.sources else np.zeros(0, dtype="<U1")}
-    return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
+    # (numpy's stub: a key of **arrays could be savez_compressed's own allow_pickle flag)
+    return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))  # type: ignore[arg-type]
 
 
 def _shipped_path(name: str):

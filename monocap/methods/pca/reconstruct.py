@@ -38,6 +38,7 @@ visible joints), so occluded joints drop out of the objective exactly (Sec. 4.1.
 from __future__ import annotations
 
 import time
+from typing import cast
 
 import numpy as np
 
@@ -51,7 +52,8 @@ __all__ = ["reconstruct_pca", "reconstruct_pca_periodic", "periodic_init", "peri
 
 
 # ----------------------------------------------------------------------------- shared pieces
-def _prepare(keypoints_2d, skeleton, confidence, basis, k=None):
+def _prepare(keypoints_2d, skeleton, confidence, basis, k=None,
+             ) -> tuple[_basis.PoseBasis, np.ndarray, np.ndarray, np.ndarray, float]:
     if basis is None:
         raise InputError("a pose basis is required: basis='walk' | 'run' | 'jump' or a file from "
                          "`monocap basis fit` (CLI: --basis)")
@@ -221,7 +223,7 @@ def _check_basis_args(iterations, tol):
 # ----------------------------------------------------------------------------- non-periodic
 @single_blas_thread
 def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
-                     basis: _basis.PoseBasis | str = None, beta: float = 3.0, gamma: float = 0.0,
+                     basis: _basis.PoseBasis | str | None = None, beta: float = 3.0, gamma: float = 0.0,
                      relative_variance: bool = False, k: int | None = None, iterations: int = 20,
                      tol: float = 1e-3, verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints: per-frame basis coefficients with the
@@ -281,7 +283,7 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
 def periodic_coefficients(alpha, omega, phi, frames: int | np.ndarray) -> np.ndarray:
     """``theta_l(t) = alpha_l sin(omega_l t + phi_l)`` (Eq. 4.18) ``(T, k)`` at frames ``0..T-1``
     (or the given frame numbers); ``omega`` in radians per frame."""
-    t = np.arange(frames) if np.ndim(frames) == 0 else np.asarray(frames, dtype=np.float64)
+    t = np.arange(cast(int, frames)) if np.ndim(frames) == 0 else np.asarray(frames, dtype=np.float64)
     return np.asarray(alpha) * np.sin(np.asarray(omega) * t[:, None] + np.asarray(phi))
 
 
@@ -343,7 +345,7 @@ def _periodic_fit(lin: _Linear, x0: np.ndarray, tc: np.ndarray, k: int, offset: 
 
 @single_blas_thread
 def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
-                              basis: _basis.PoseBasis | str = None, gamma: float = 0.0, k: int | None = None,
+                              basis: _basis.PoseBasis | str | None = None, gamma: float = 0.0, k: int | None = None,
                               iterations: int = 20,
                               tol: float = 1e-3, offset: bool = False, init_beta: float = 3.0,
                               init_iterations: int = 3, omega_max: float = np.pi / 2, verbose: bool = False) -> Reconstruction:

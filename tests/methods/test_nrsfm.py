@@ -159,3 +159,14 @@ def test_dai_on_a_short_sequence():
     P, sk = demo_walk()
     obs = simulate_observations(P[:8], sk, seed=0)
     assert np.isfinite(reconstruct_dai(obs.keypoints_2d, sk, obs.confidence).poses_3d).all()
+
+
+@pytest.mark.parametrize("passes", [0, -1, 1.5, True])
+def test_dai_rejects_bad_impute_passes(passes):
+    """0 passes used to leave the result unset (AttributeError on None) when a joint was missing."""
+    P, sk = demo_walk()
+    W = P[:20, :, :2].copy()
+    c = np.ones(W.shape[:2])
+    c[3, 4] = 0.0
+    with pytest.raises(InputError, match="impute_passes"):
+        reconstruct_dai(W, sk, c, impute_passes=passes)

@@ -1,6 +1,8 @@
 """Reconstruction methods.  Each takes ``(keypoints_2d, skeleton, confidence=None, **options)`` and
 returns a :class:`~monocap.methods.base.Reconstruction`; :data:`METHODS` maps CLI names to them (the
 sequence methods; every name, the learned lifters too, is in :data:`monocap.registry.METHODS`)."""
+from collections.abc import Callable
+
 from ..errors import InputError
 from .base import Reconstruction, check_observations
 from .baselines import reconstruct_mean_depth, reconstruct_mean_pose
@@ -8,7 +10,7 @@ from .kcs import reconstruct_kcs
 from .nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from .pca import reconstruct_pca, reconstruct_pca_auto, reconstruct_pca_periodic
 
-METHODS = {
+METHODS: dict[str, Callable[..., Reconstruction]] = {
     "kcs": reconstruct_kcs,
     "mean-pose": reconstruct_mean_pose,
     "mean-depth": reconstruct_mean_depth,

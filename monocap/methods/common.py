@@ -109,7 +109,9 @@ def alternate(W: np.ndarray, m: np.ndarray, K: np.ndarray, shape_step: Callable[
     the RMS reprojection error in ``spread`` units (pixels for normalised input) after each step,
     the start value first.
     """
-    X = None
+    if iterations < 1:
+        raise ValueError(f"alternate: iterations must be >= 1, got {iterations!r}")
+    X: np.ndarray | None = None
     history: list[float] = []
     for it in range(1, iterations + 1):
         X = shape_step(K)
@@ -120,4 +122,5 @@ def alternate(W: np.ndarray, m: np.ndarray, K: np.ndarray, shape_step: Callable[
             print(f"{label} iteration {it}: reprojection {history[-1]:.3f} px")
         if it > 1 and abs(history[-3] - history[-1]) <= tol * history[-1] + 1e-6:
             break
+    assert X is not None
     return X, K, history

@@ -8,6 +8,7 @@ least-squares basis and coefficient steps, the chirality rule and the common res
 from __future__ import annotations
 
 import time
+from typing import cast
 
 import numpy as np
 
@@ -34,7 +35,8 @@ def impute_low_rank(W: np.ndarray, m: np.ndarray, rank: int, iterations: int = 5
     """
     obs = m > 0
     t = (W * obs[..., None]).sum(1) / np.maximum(obs.sum(1), 1)[:, None]
-    t = np.where(obs.any(1)[:, None], t, np.nanmean(np.where(obs.any(1)[:, None], t, np.nan), 0))
+    seen = cast(np.ndarray, obs.any(1))[:, None]
+    t = np.where(seen, t, np.nanmean(np.where(seen, t, np.nan), 0))
     Wf = np.where(obs[..., None], W, t[:, None])
     if obs.all():
         return Wf, Wf.mean(1)

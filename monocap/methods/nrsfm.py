@@ -194,9 +194,12 @@ def reconstruct_dai(keypoints_2d, skeleton: Skeleton, confidence=None, *, k: int
     check_rank("k", k, min(2 * T, J) // 3, "3K must not exceed 2 x frames or the joint count")
     if not mu > 0 or int(iterations) != iterations or iterations < 1:
         raise InputError(f"mu must be > 0 and iterations a positive integer, got mu={mu!r}, iterations={iterations!r}")
+    if isinstance(impute_passes, bool) or int(impute_passes) != impute_passes or impute_passes < 1:
+        # (0 passes left X and R unset: an AttributeError on None when a joint was missing)
+        raise InputError(f"impute_passes must be a positive integer, got {impute_passes!r}")
     Wf, t = impute_low_rank(W, m, min(impute_rank, J, 2 * T), impute_iterations)
     passes = 1 if (m > 0).all() else int(impute_passes)
-    X = R = None
+    X = R = np.zeros(0)            # set by the first pass (passes >= 1)
     for p in range(passes):
         if p:   # re-impute the missing entries with the previous pass's reprojection
             Wf = np.where(m[..., None] > 0, W, weak_perspective_project(X, R, t))

@@ -50,3 +50,13 @@ def test_readme_lists_every_option_and_choice_of_the_parser(command, section, he
             assert listed, f"README's {command} options do not list the choices of {opt}"
             given = listed.group(1).replace(" ", "").split(",") if listed.group(1) else listed.group(2).split("|")
             assert sorted(given) == choices, opt
+
+
+def test_the_python_api_example_runs_as_written():
+    """The first block of "From Python" (numpy arrays -> a reconstruction) runs and does what it says."""
+    block = re.search(r"```python\n(.*?)```", _section("### From Python"), re.S).group(1)
+    env: dict = {}
+    exec(compile(block, "README.md (From Python)", "exec"), env)
+    rec, W = env["rec"], env["W"]
+    assert rec.poses_3d.shape == (*W.shape[:2], 3)
+    assert isinstance(rec.diagnostics["reprojection_px"], list)

@@ -1,8 +1,9 @@
 """Every ``--method`` name of ``monocap reconstruct``, ``demo``, ``lift`` and the benchmarks, in one
 place above the sequence methods (:data:`monocap.methods.METHODS`, no learned model) and the learned
-single-frame lifters (:mod:`monocap.repnet`, :mod:`monocap.supervised`), so that neither reaches up
-to the other.  Each method takes ``(keypoints_2d, skeleton, confidence=None, **options)`` and
-returns a :class:`~monocap.methods.base.Reconstruction`.
+single-frame lifters (:mod:`monocap.lifters`, above :mod:`monocap.repnet` and
+:mod:`monocap.supervised`), so that neither reaches up to the other.  Each method takes
+``(keypoints_2d, skeleton, confidence=None, **options)`` and returns a
+:class:`~monocap.methods.base.Reconstruction`.
 
 Importing this module imports no torch: the lifters import it when they are called.
 """
@@ -11,9 +12,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from .errors import InputError
+from .lifters import reconstruct_repnet, reconstruct_supervised
 from .methods import METHODS as SEQUENCE_METHODS
-from .repnet.method import reconstruct_repnet
-from .supervised.method import reconstruct_supervised
 
 __all__ = ["LIFTERS", "METHODS", "SEQUENCE_METHODS", "get_method"]
 

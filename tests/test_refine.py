@@ -6,7 +6,7 @@ pytest.importorskip("torch")   # the per-frame RepNet input
 
 from monocap.data import demo_walk  # noqa: E402
 from monocap.methods import Reconstruction  # noqa: E402
-from monocap.repnet.method import reconstruct_repnet  # noqa: E402
+from monocap.lifters import reconstruct_repnet  # noqa: E402
 from monocap.metrics import bone_length_std  # noqa: E402
 from monocap.refine import RefineConfig, mirror_viterbi, refine_sequence  # noqa: E402
 from monocap.simulate import simulate_observations  # noqa: E402

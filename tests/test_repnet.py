@@ -11,8 +11,7 @@ from monocap.geometry import random_rotation  # noqa: E402
 from monocap.errors import InputError  # noqa: E402
 from monocap.metrics import pa_mpjpe  # noqa: E402
 from monocap.repnet.data import ALIGN_JOINTS, align_to_template, make_training_set, normalise_2d  # noqa: E402
-from monocap.repnet.lift import default_model_path, load_lifter  # noqa: E402
-from monocap.repnet.method import reconstruct_repnet  # noqa: E402
+from monocap.lifters import default_model_path, load_lifter, reconstruct_repnet  # noqa: E402
 from monocap.repnet.model import (Critic, PoseCameraNet, RepNetConfig, camera_loss, kcs_matrix,  # noqa: E402
                                   reproject, reprojection_loss)
 from monocap.repnet.store import load_model, save_model  # noqa: E402

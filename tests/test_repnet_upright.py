@@ -11,7 +11,7 @@ from monocap.data import demo_walk  # noqa: E402
 from monocap.metrics import symmetry_error  # noqa: E402
 from monocap.repnet.data import make_training_set, rotate_2d, upright_rotation  # noqa: E402
 from monocap.repnet.fit2d import Fit2DConfig, fit_to_2d, symmetric_lengths  # noqa: E402
-from monocap.repnet.lift import load_lifter  # noqa: E402
+from monocap.lifters import load_lifter  # noqa: E402
 from monocap.repnet.model import PoseCameraNet, RepNetConfig  # noqa: E402
 from monocap.repnet.store import save_model  # noqa: E402
 from monocap.repnet.train import TrainConfig, _mirror, _symmetry_loss, train_repnet  # noqa: E402

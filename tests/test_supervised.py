@@ -11,7 +11,7 @@ from monocap.io.paths import shared_data_dir
 from monocap.errors import InputError
 from monocap.metrics import mpjpe, pa_mpjpe
 from monocap.repnet.data import normalise_2d
-from monocap.repnet.lift import default_model_path, load_lifter
+from monocap.lifters import default_model_path, load_lifter
 from monocap.supervised.data import h36m_paired_set
 from monocap.supervised.lift import SupervisedLifter
 from monocap.supervised.model import SupervisedConfig, SupervisedNet
@@ -20,7 +20,7 @@ from monocap.supervised.train import SupervisedTrainConfig, train_supervised
 from monocap.simulate import simulate_observations
 
 TINY = SupervisedConfig(num_joints=17, hidden=64, blocks=1, dropout=0.1)
-SHIPPED = default_model_path().with_name("supervised_h36m_sh.safetensors")
+SHIPPED = default_model_path("supervised")
 H36M = (shared_data_dir() or __import__("pathlib").Path("/nonexistent")) / "h36m"
 
 

@@ -52,7 +52,7 @@ def _set_torch_threads() -> None:
 
 def _warm_up(opts: dict) -> None:
     """Lift an 8-frame synthetic walk with the job's options: whatever model the method uses is
-    loaded (and cached per process, :func:`monocap.repnet.lift.load_lifter`) and every module imported."""
+    loaded (and cached per process, :func:`monocap.lifters.load_lifter`) and every module imported."""
     from ..data import demo_walk
     from ..io.keypoints import Keypoints2D
     from ..lifting import lift_keypoints

@@ -204,7 +204,7 @@ def build_parser() -> OneLineParser:
 
 
 def run(argv: list[str] | None = None) -> int:
-    from ..repnet.lift import default_model_path, default_supervised_path, load_lifter
+    from ..lifters import default_model_path, default_supervised_path, load_lifter
     ap = build_parser()
     args = ap.parse_args(argv)
     t_all = time.perf_counter()

@@ -166,10 +166,10 @@ def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
     from ..detect import blazepose_world_to_h36m17
     from ..metrics import symmetry_error
     from ..repnet.fit2d import fit_reconstruction
-    from ..repnet.method import reconstruct_repnet
-    from ..repnet.lift import default_model_path
+    from ..lifters import reconstruct_repnet
+    from ..lifters import default_model_path
     from ..skeleton import convert, get_skeleton
-    from ..repnet.lift import default_supervised_path
+    from ..lifters import default_supervised_path
     sk = get_skeleton("h36m17")
     W, m = convert(coco, "coco17", "h36m17", cocoC)
     keep = ((m > 0).sum(1) >= 2) & np.isfinite(world).all((1, 2))

@@ -76,7 +76,7 @@ def _task(item):
 
 def _task_one_thread(item):
     from ..filters import FilterSpec, filter_sequence
-    from ..repnet.method import reconstruct_repnet
+    from ..lifters import reconstruct_repnet
     from ..refine import RefineConfig, refine_sequence
     name, W, m, G, cfg, model, filt = item
     sk = get_skeleton("h36m17")
@@ -129,7 +129,7 @@ def _tune(res, model) -> dict:
     """Every filter's grid point of lowest frame-weighted PA-MPJPE in every place, on the tuning
     results ``res`` (with their arrays); prints the table.  Returns ``{(place, filter): params}``."""
     from ..filters import FilterSpec, filter_sequence
-    from ..repnet.method import reconstruct_repnet
+    from ..lifters import reconstruct_repnet
     from threadpoolctl import threadpool_limits
     sk = get_skeleton("h36m17")
     ej = np.array([j for j, n in enumerate(sk.joints) if n != "Spine"])

@@ -93,7 +93,7 @@ def build_parser() -> OneLineParser:
 
 
 def run(argv: list[str] | None = None) -> int:
-    from ..repnet.lift import default_model_path, load_lifter
+    from ..lifters import default_model_path, load_lifter
     ap = build_parser()
     args = ap.parse_args(argv)
     t_all = time.perf_counter()
@@ -182,7 +182,7 @@ def run(argv: list[str] | None = None) -> int:
               f"(kept in every number above)")
     angles = [float(a) for a in args.rotations.split(",") if a.strip()]
     if angles:
-        from ..repnet.lift import default_supervised_path
+        from ..lifters import default_supervised_path
         lifters = {"RepNet (SH)": sh}
         sup = args.supervised or default_supervised_path()
         if Path(sup).is_file():

@@ -2,6 +2,8 @@
 baseline, :mod:`monocap.supervised.lift`): one home, so that neither imports the other for it."""
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import torch
 
@@ -15,8 +17,11 @@ __all__ = ["Lifter"]
 
 class Lifter:
     """What every monocap 2D->3D lifter file shares: the skeleton and ignored joints from the header,
-    the Sec. 5.6 input normalisation, batched gradient-free inference.  Subclasses set
-    :meth:`lift`; :class:`RepNetLifter` here, :class:`monocap.supervised.lift.SupervisedLifter`."""
+    the Sec. 5.6 input normalisation, batched gradient-free inference.  Subclasses set :meth:`load`
+    (their file format) and :meth:`lift`: :class:`monocap.repnet.lift.RepNetLifter`,
+    :class:`monocap.supervised.lift.SupervisedLifter`."""
+
+    net: torch.nn.Module
 
     def __init__(self, net, header: dict, path: str, num_joints: int):
         self.net, self.header, self.path = net, header, path
@@ -27,6 +32,11 @@ class Lifter:
         if self.skeleton.num_joints != num_joints:
             raise InputError(f"{path}: skeleton has {self.skeleton.num_joints} joints, the network {num_joints}")
         self.ignored = [self.skeleton.index(n) for n in header.get("ignored_joints", [])]
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Lifter:
+        """The lifter of a model (or checkpoint) file of this class's format; InputError for another file."""
+        raise NotImplementedError
 
     def normalise(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None):
         """The network input: ``(normalised (T, J, 2), centre (T, 2), scale (T,))``, the model's

@@ -50,10 +50,11 @@ def _atomic_save(tensors: dict, header: dict, path: str | os.PathLike) -> None:
 
 
 def read_header(path: str | os.PathLike, formats: tuple[str, ...] = (FORMAT,), *, kind: str = "RepNet",
-                version: int = VERSION) -> dict:
+                version: int | None = VERSION) -> dict:
     """The JSON header of a monocap model file whose format is one of ``formats`` (or the same
     with ``-checkpoint``), checked; InputError for anything else.  The defaults read RepNet files;
-    :mod:`monocap.supervised.store` passes its own format, ``kind`` and ``version``."""
+    :mod:`monocap.supervised.store` passes its own format, ``kind`` and ``version``.  ``version=None``
+    leaves the version to the format's own loader (:func:`monocap.lifters.load_lifter` dispatches)."""
     from safetensors import safe_open
     where = str(path)
     if not Path(path).is_file():
@@ -70,7 +71,7 @@ def read_header(path: str | os.PathLike, formats: tuple[str, ...] = (FORMAT,), *
     if not isinstance(header, dict) or header.get("format") not in formats + tuple(f + "-checkpoint" for f in formats):
         got = header.get("format") if isinstance(header, dict) else None
         raise InputError(f"{where}: format {got!r}, expected {' or '.join(repr(f) for f in formats)}")
-    if header.get("version") != version:
+    if version is not None and header.get("version") != version:
         raise InputError(f"{where}: {kind} file version {header.get('version')!r}; this monocap reads version {version}")
     return header
 

@@ -1,6 +1,9 @@
 """Inference with a trained supervised baseline, behind RepNet's lifter interface
-(:class:`monocap.repnet.lifter.Lifter`); :func:`monocap.repnet.lift.load_lifter` opens its files."""
+(:class:`monocap.repnet.lifter.Lifter`).  :data:`FORMATS` registers this package's file format with
+its lifter; :func:`monocap.lifters.load_lifter` opens any lifter file by it."""
 from __future__ import annotations
+
+import os
 
 import numpy as np
 
@@ -8,9 +11,9 @@ from ..errors import InputError
 from ..repnet.data import rotate_2d, upright_rotation
 from ..repnet.lifter import Lifter
 from .model import SupervisedNet
-from .store import load_supervised
+from .store import FORMAT, load_supervised
 
-__all__ = ["SupervisedLifter", "load_supervised_lifter"]
+__all__ = ["FORMATS", "SupervisedLifter"]
 
 
 class SupervisedLifter(Lifter):
@@ -21,8 +24,16 @@ class SupervisedLifter(Lifter):
     2D input: :meth:`~monocap.repnet.lifter.Lifter.poses_camera_frame` is then the identity.
     """
 
+    net: SupervisedNet
+
     def __init__(self, net: SupervisedNet, header: dict, path: str):
         super().__init__(net, header, path, net.cfg.num_joints)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> SupervisedLifter:
+        """The network of a supervised model or checkpoint file (:func:`~monocap.supervised.store.load_supervised`)."""
+        net, header = load_supervised(path)
+        return cls(net, header, str(path))
 
     def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = 8192):
         """``(T, J, 2)`` pixels -> ``(poses (T, J, 3) camera frame, metres; K (T, 2, 3); centre (T, 2); scale (T,))``;
@@ -54,6 +65,5 @@ class SupervisedLifter(Lifter):
         return np.asarray(poses, dtype=np.float64)
 
 
-def load_supervised_lifter(path) -> SupervisedLifter:
-    net, header = load_supervised(path)
-    return SupervisedLifter(net, header, str(path))
+#: header format -> the lifter that opens it (checkpoints: the same format with ``-checkpoint``)
+FORMATS: dict[str, type[Lifter]] = {FORMAT: SupervisedLifter}

@@ -64,7 +64,8 @@ class TrainingLoop:
         self.cfg, self.num_samples, self.checkpoint, self.log, self.progress = cfg, num_samples, checkpoint, log, progress
         self.steps_per_epoch = num_samples // cfg.batch_size
         self.total_steps = math.ceil(cfg.epochs * self.steps_per_epoch)
-        self.step, self.elapsed0, self.history = 0, 0.0, []
+        self.step, self.elapsed0 = 0, 0.0
+        self.history: list[dict] = []
         self.stopped = "finished"
         self._t_start = time.perf_counter()
 
@@ -106,7 +107,7 @@ class TrainingLoop:
         bar = self._bar()
         acc: dict[str, float] = {}
         n = 0
-        perm_epoch, perm = -1, None
+        perm_epoch, perm = -1, torch.empty(0, dtype=torch.long)          # set on the first step (epoch 0)
         while self.step < self.total_steps:
             epoch = self.step // spe
             if epoch != perm_epoch:

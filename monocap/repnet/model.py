@@ -111,7 +111,7 @@ class PoseCameraNet(nn.Module):
         self.cfg = cfg
         J, h, a = cfg.num_joints, cfg.hidden, cfg.slope
         if cfg.architecture == "released":
-            self.shared = nn.Sequential(_dense(2 * J, h, a), _Residual(h, a))
+            self.shared: nn.Module = nn.Sequential(_dense(2 * J, h, a), _Residual(h, a))
             self.pose = nn.Sequential(_Residual(h, a), _Residual(h, a), _dense(h, h, a), nn.Linear(h, 3 * J))
             self.camera = nn.Sequential(_Residual(h, a), _Residual(h, a), nn.Linear(h, 6))
         else:
@@ -140,6 +140,8 @@ def kcs_matrix(X: torch.Tensor, C: torch.Tensor) -> torch.Tensor:
 
 class Critic(nn.Module):
     """WGAN critic on 3D poses ``(B, J, 3)`` with a plain path and (optionally) a KCS path (Fig. 5.3)."""
+
+    C: torch.Tensor                     # buffer: the skeleton's joints->bones matrix (J, B)
 
     def __init__(self, cfg: RepNetConfig, C: np.ndarray):
         super().__init__()

@@ -159,8 +159,9 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         raise InputError(f"w_sym > 0 needs left/right bone pairs; skeleton {skeleton.name!r} has none")
     gen = PoseCameraNet(model_cfg)
     critic = Critic(model_cfg, skeleton.C)
-    opt_g = torch.optim.Adam(gen.parameters(), lr=cfg.lr, betas=tuple(cfg.betas))
-    opt_d = torch.optim.Adam(critic.parameters(), lr=cfg.lr, betas=tuple(cfg.betas))
+    betas = (cfg.betas[0], cfg.betas[1])
+    opt_g = torch.optim.Adam(gen.parameters(), lr=cfg.lr, betas=betas)
+    opt_d = torch.optim.Adam(critic.parameters(), lr=cfg.lr, betas=betas)
     rng = torch.Generator().manual_seed(cfg.seed)
     M, N, B = len(data.w2d), len(data.poses3d), cfg.batch_size
     loop = TrainingLoop(cfg, M, ckpt, log=log, progress=progress)
@@ -173,6 +174,7 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         return cfg.lr * cfg.lr_decay ** sum(ep >= e for e in cfg.lr_decay_epochs)
 
     def validate() -> dict:
+        assert validation is not None                  # the loop is given validate only with a validation set
         Wv, Vv, Gv = validation
         gen.eval()
         with torch.inference_mode():

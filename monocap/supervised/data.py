@@ -62,8 +62,9 @@ def h36m_paired_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2d:
             W, V = sp.gt_2d[i], np.ones(sp.gt_2d[i].shape[:2], dtype=np.float32)
         parts[f"{s}/{a}" in val].append((W, V, sp.poses_cam[i]))
 
-    def cat(items):
-        return tuple(np.concatenate([it[k] for it in items]) for k in range(3))
+    def cat(items) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        W, V, P = zip(*items)
+        return np.concatenate(W), np.concatenate(V), np.concatenate(P)
 
     W, V, P = cat(parts[False])
     Wt, Vt, Pt = _paired(W, V, P, sk.root, sk, upright)

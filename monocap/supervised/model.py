@@ -81,6 +81,9 @@ class SupervisedNet(nn.Module):
     ``(3 J,)`` (training-set statistics, stored in the file) map them to metres.
     """
 
+    out_mean: torch.Tensor
+    out_std: torch.Tensor
+
     def __init__(self, cfg: SupervisedConfig):
         super().__init__()
         self.cfg = cfg

@@ -111,6 +111,7 @@ def train_supervised(keypoints_2d: np.ndarray, visible: np.ndarray, poses_3d: np
         return cfg.lr * cfg.lr_decay_rate ** (s / cfg.lr_decay_steps)
 
     def validate() -> dict:
+        assert validation is not None                  # the loop is given validate only with a validation set
         Wv, Vv, Gv = validation
         net.eval()
         with torch.inference_mode():

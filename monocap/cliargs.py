@@ -1,21 +1,22 @@
-"""The command line's argument checking, in one place: range-checked number types and a parser
-whose errors are one line.
+"""The command line's argument checking, in one place: range-checked number types, a parser
+whose errors are one line, output checks before the work and ``monocap lift``'s options.
 
-Every numeric option of every ``monocap`` command takes its type from :func:`number`, so that a
+Every numeric option of every ``monocap`` command takes its type from :func:`number` (defined in
+:mod:`monocap.options`, below the methods, whose option dataclasses use it too), so that a
 meaningless value (``--lam -1``, ``--gamma inf``, ``--focal -100``) is refused before any work is
 done, with a message that names the option, the accepted range and the value given.
 """
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import tempfile
 from pathlib import Path
-from typing import Callable, NoReturn
+from typing import NoReturn
 
 from .errors import InputError
+from .options import count, fraction, non_negative, non_negative_count, number, positive
 
 __all__ = ["OneLineParser", "add_lift_options", "check_lift_options", "filter_spec", "FILTER_OPTIONS", "check_output",
            "output_problem", "number", "positive", "non_negative", "fraction", "count", "non_negative_count", "formats"]
@@ -36,42 +37,6 @@ class OneLineParser(argparse.ArgumentParser):
         if message:
             sys.stderr.write(message)
         raise SystemExit(status)
-
-
-def number(kind: type = float, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
-           hi_open: bool = False) -> Callable[[str], float]:
-    """An argparse ``type``: a finite ``kind`` (``float`` or ``int``) in the range ``lo .. hi``
-    (``lo_open`` / ``hi_open``: the bound itself is excluded); ``None`` = unbounded."""
-    if lo is not None and hi is not None:
-        rng = f"in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-    elif lo is not None:
-        rng = f"{'>' if lo_open else '>='} {lo:g}"
-    elif hi is not None:
-        rng = f"{'<' if hi_open else '<='} {hi:g}"
-    else:
-        rng = "finite"
-    what = "an integer" if kind is int else "a number"
-
-    def parse(text: str):
-        try:
-            v = kind(text)
-        except (TypeError, ValueError):
-            raise argparse.ArgumentTypeError(f"must be {what} {rng}, got {text!r}") from None
-        if not math.isfinite(v) or (lo is not None and (v < lo or (lo_open and v == lo))) or \
-                (hi is not None and (v > hi or (hi_open and v == hi))):
-            raise argparse.ArgumentTypeError(f"must be {what} {rng}, got {text!r}")
-        return v
-
-    parse.__name__ = f"{kind.__name__} {rng}"      # argparse names the type in some messages
-    return parse
-
-
-#: common ranges
-positive = number(float, lo=0, lo_open=True)
-non_negative = number(float, lo=0)
-fraction = number(float, lo=0, hi=1, hi_open=True)
-count = number(int, lo=1)
-non_negative_count = number(int, lo=0)
 
 
 def output_problem(out: str | os.PathLike, inp=None, *, folder: bool = False) -> str | None:

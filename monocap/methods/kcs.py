@@ -33,16 +33,31 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..camera import camera_rotation, camera_scale, estimate_weak_perspective, weak_perspective_project
 from ..skeleton import Skeleton
 from ..errors import InputError
+from ..options import count, non_negative, option
 from .base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
 from .common import estimate_noise_px, initial_cameras, normalise_2d, reprojection_rms, svt
 
-__all__ = ["reconstruct_kcs"]
+__all__ = ["KCSOptions", "reconstruct_kcs"]
+
+
+@dataclass(frozen=True)
+class KCSOptions:
+    """The options of :func:`reconstruct_kcs` a user sets (``monocap reconstruct --method kcs``);
+    the others keep the function's defaults."""
+    lam: float = option(0.05, "nuclear-norm weight", type=non_negative)
+    iterations: int = option(10, "camera/shape alternations", type=count)
+    gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
+    length_slack: float = option(0.2, "softness of the bone-length constraint", type=non_negative)
+    camera_regime: str = option("auto", "is the person's image scale constant (e.g. far away) or varying",
+                                choices=("auto", "constant", "varying"))
+    bone_step: bool = option(True, "literal Algorithm 2 (no bone-length step)", flag="--no-bone-step")
 
 
 @single_blas_thread

@@ -9,9 +9,10 @@
   the periodic model's 2D error, and ``pca-auto``, which reconstructs each with its model.
 """
 from .basis import SHIPPED_BASES, PoseBasis, fit_basis, load_basis, save_basis
-from .classify import classify_motion, reconstruct_pca_auto
-from .reconstruct import periodic_coefficients, periodic_init, reconstruct_pca, reconstruct_pca_periodic
+from .classify import PCAAutoOptions, classify_motion, reconstruct_pca_auto
+from .reconstruct import (PCAOptions, PCAPeriodicOptions, periodic_coefficients, periodic_init, reconstruct_pca,
+                          reconstruct_pca_periodic)
 
 __all__ = ["PoseBasis", "fit_basis", "load_basis", "save_basis", "SHIPPED_BASES", "reconstruct_pca",
            "reconstruct_pca_periodic", "reconstruct_pca_auto", "classify_motion", "periodic_init",
-           "periodic_coefficients"]
+           "periodic_coefficients", "PCAOptions", "PCAPeriodicOptions", "PCAAutoOptions"]

@@ -44,12 +44,13 @@ import numpy as np
 
 from . import basis as _basis
 from ...errors import InputError
+from ...options import non_negative, option
 from ..base import Reconstruction, check_observations
-from .reconstruct import reconstruct_pca, reconstruct_pca_periodic
+from .reconstruct import _BASIS_HELP, _BETA_HELP, reconstruct_pca, reconstruct_pca_periodic
 from ...skeleton import Skeleton
 
-__all__ = ["Segment", "periodic_error_curve", "classify_motion", "reconstruct_pca_auto", "DEFAULT_THRESHOLD",
-           "DEFAULT_WINDOW", "PERIODIC", "NON_PERIODIC"]
+__all__ = ["Segment", "periodic_error_curve", "classify_motion", "reconstruct_pca_auto", "PCAAutoOptions",
+           "DEFAULT_THRESHOLD", "DEFAULT_WINDOW", "PERIODIC", "NON_PERIODIC"]
 
 PERIODIC = "periodic"
 NON_PERIODIC = "non-periodic"
@@ -229,6 +230,14 @@ def classify_motion(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     err, rel = periodic_error_curve(keypoints_2d, skeleton, confidence, basis=basis, window=window, stride=stride,
                                     k=k)
     return segments_from_curve(err, rel, threshold, min_length)
+
+
+@dataclass(frozen=True)
+class PCAAutoOptions:
+    """The options of :func:`reconstruct_pca_auto` a user sets (``monocap reconstruct --method
+    pca-auto``; ``monocap classify`` has the classification's own); ``basis`` is required."""
+    basis: str = option(help=_BASIS_HELP)
+    beta: float = option(3.0, _BETA_HELP, type=non_negative)
 
 
 def reconstruct_pca_auto(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,

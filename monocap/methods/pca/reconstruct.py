@@ -38,6 +38,7 @@ visible joints), so occluded joints drop out of the objective exactly (Sec. 4.1.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import cast
 
 import numpy as np
@@ -46,10 +47,37 @@ from . import basis as _basis
 from ...camera import camera_scale, estimate_weak_perspective
 from ...skeleton import Skeleton
 from ...errors import InputError
+from ...options import count, non_negative, option
 from ..base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
 from ..common import alternate, image_translations, normalise_2d, reprojection_rms
 
-__all__ = ["reconstruct_pca", "reconstruct_pca_periodic", "periodic_init", "periodic_coefficients"]
+__all__ = ["PCAOptions", "PCAPeriodicOptions", "reconstruct_pca", "reconstruct_pca_periodic", "periodic_init",
+           "periodic_coefficients"]
+
+#: the help of the options the pca methods share (one text, so that the flag's help says it once)
+_BASIS_HELP = "pose basis, a shipped one (walk, run, jump) or a file from `monocap basis fit`"
+_BETA_HELP = "bone-length variance weight, Eq. 4.21"
+
+
+@dataclass(frozen=True)
+class PCAOptions:
+    """The options of :func:`reconstruct_pca` a user sets (``monocap reconstruct --method pca``)."""
+    basis: str | None = option(None, _BASIS_HELP)
+    beta: float = option(3.0, _BETA_HELP, type=non_negative)
+    relative_variance: bool = option(False, "relative bone-length variance")
+    k: int | None = option(None, "use only the first K base poses of the basis", flag="--basis-k", type=count)
+    iterations: int = option(20, "camera/coefficient alternations, at most", type=count)
+    gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
+
+
+@dataclass(frozen=True)
+class PCAPeriodicOptions:
+    """The options of :func:`reconstruct_pca_periodic` a user sets (``--method pca-periodic``)."""
+    basis: str | None = option(None, _BASIS_HELP)
+    k: int | None = option(None, "use only the first K base poses of the basis", flag="--basis-k", type=count)
+    offset: bool = option(False, "also fit a constant per coefficient")
+    iterations: int = option(20, "camera/coefficient alternations, at most", type=count)
+    gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
 
 
 # ----------------------------------------------------------------------------- shared pieces

@@ -30,7 +30,7 @@ from typing import Sequence
 import numpy as np
 
 from .camera import perspective_project, weak_perspective_project
-from .skeleton import Skeleton
+from .skeleton import Skeleton, builtin_defs
 
 __all__ = ["Observation", "camera_path", "corrupt_keypoints", "camera_rotations", "simulate_observations", "arm_joint_names",
            "AZIMUTH_RANGE_DEG", "ELEVATION_RANGE_DEG", "DRIFT_RANGE_DEG"]
@@ -132,31 +132,22 @@ class Observation:
     params: dict = field(default_factory=dict)
 
 
-_ARM_NAMES = {
-    "h36m17": {"left": ("LShoulder", "LElbow", "LWrist"), "right": ("RShoulder", "RElbow", "RWrist")},
-    "h36m32": {"left": ("LeftArm", "LeftForeArm", "LeftHand"), "right": ("RightArm", "RightForeArm", "RightHand")},
-    "mpii16": {"left": ("LShoulder", "LElbow", "LWrist"), "right": ("RShoulder", "RElbow", "RWrist")},
-    "coco17": {"left": ("left_shoulder", "left_elbow", "left_wrist"),
-               "right": ("right_shoulder", "right_elbow", "right_wrist")},
-    "cmu31": {"left": ("LeftShoulder", "LeftElbow", "LeftWrist"), "right": ("RightShoulder", "RightElbow", "RightWrist")},
-    "cmu38": {"left": ("LeftShoulder", "LeftElbow", "LeftWrist"), "right": ("RightShoulder", "RightElbow", "RightWrist")},
-}
-
-
 def arm_joint_names(skeleton: Skeleton | str, side: str = "left") -> tuple[str, str, str]:
-    """Shoulder, elbow and wrist names of one arm of a built-in skeleton (Fig. 4.15 occlusion).
+    """Shoulder, elbow and wrist names of one arm of a built-in skeleton (Fig. 4.15 occlusion), from
+    its definition (:attr:`monocap.skeleton.BuiltinDef.arms`).
 
     Example:
         >>> arm_joint_names("h36m17", "right")
         ('RShoulder', 'RElbow', 'RWrist')
     """
     name = skeleton if isinstance(skeleton, str) else skeleton.name
-    if name not in _ARM_NAMES:
+    defs = builtin_defs()
+    if name not in defs:
         raise KeyError(f"arm_joint_names: no arm definition for skeleton {name!r}; "
-                       f"pass occlude_joints names explicitly (known: {', '.join(_ARM_NAMES)})")
+                       f"pass occlude_joints names explicitly (known: {', '.join(defs)})")
     if side not in ("left", "right"):
         raise ValueError(f"arm_joint_names: side must be 'left' or 'right', got {side!r}")
-    return _ARM_NAMES[name][side]
+    return defs[name].arms[0 if side == "left" else 1]
 
 
 def _max_range_of_motion(points_2d: np.ndarray) -> float:

@@ -26,8 +26,12 @@ def test_strict_modules_are_checked():
     strict = [o for o in cfg["overrides"] if o.get("disallow_untyped_defs")]
     assert len(strict) == 1
     for mod in strict[0]["module"]:
-        path = mod.replace(".", "/") + ".py"
-        assert (ROOT / path).is_file(), path
+        if mod.endswith(".*"):              # a package and its modules: its folder is listed
+            path = mod[:-2].replace(".", "/") + "/"
+            assert (ROOT / path / "__init__.py").is_file(), path
+        else:
+            path = mod.replace(".", "/") + ".py"
+            assert (ROOT / path).is_file(), path
         assert path in files or any(f.endswith("/") and path.startswith(f) for f in files), path
     assert "strict" not in strict[0]        # would switch strict on for every module (python/mypy#11401)
 

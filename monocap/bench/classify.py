@@ -19,7 +19,7 @@ import sys
 import numpy as np
 
 from ..cliargs import number, positive
-from ..methods.pca.basis import _hip_pair
+from ..methods.pca.basis import hip_pair
 from ..geometry import rotation_y
 from ..skeleton import Skeleton
 from ..cliargs import OneLineParser
@@ -30,7 +30,7 @@ __all__ = ["splice", "cmu_splice", "run"]
 
 def _heading(P: np.ndarray, skeleton: Skeleton) -> float:
     """Mean hip-line angle (rad, the convention of :func:`monocap.methods.pca.basis.canonical_poses`)."""
-    l, r = _hip_pair(skeleton)
+    l, r = hip_pair(skeleton)
     hip = (P[:, l] - P[:, r]).mean(0)
     return float(np.arctan2(-hip[2], hip[0]))
 

@@ -33,7 +33,7 @@ import numpy as np
 from monocap.geometry import euler_matrix
 from monocap.io.motion import Motion
 from monocap.kinematics import chain_forward
-from monocap.skeleton import Skeleton, _lr_by_name
+from monocap.skeleton import Skeleton, lr_by_name
 
 __all__ = ["AsfBone", "AsfSkeleton", "read_asf", "read_amc", "read_asfamc", "ASF_BONE_TO_CMU_BVH"]
 
@@ -132,7 +132,7 @@ class AsfSkeleton:
         names = self.joint_names
         index = {n: i for i, n in enumerate(names)}
         parents = (-1,) + tuple(index[b.parent] for b in self.bones)
-        left, right = _lr_by_name(names)
+        left, right = lr_by_name(names)
         rest = _asf_fk(self, np.zeros((1, 0)), {})[0] * self.scale_to_m
         stem = Path(self.source).stem or self.name
         return Skeleton(name=f"asf_{stem}", joints=names, parents=parents, left=left, right=right,

@@ -28,7 +28,7 @@ import numpy as np
 from monocap.geometry import euler_matrix
 from monocap.io.motion import CMU_UNIT_M, Motion
 from monocap.kinematics import chain_forward
-from monocap.skeleton import Skeleton, _lr_by_name, get_skeleton
+from monocap.skeleton import Skeleton, lr_by_name, get_skeleton
 
 __all__ = ["read_bvh", "write_bvh"]
 
@@ -222,7 +222,7 @@ def _skeleton_for(names: tuple[str, ...], parents: tuple[int, ...], stem: str,
         sk = get_skeleton(builtin)
         if sk.joints == names and sk.parents == parents:
             return sk
-    left, right = _lr_by_name(names)
+    left, right = lr_by_name(names)
     return Skeleton(name=stem, joints=names, parents=parents, left=left, right=right,
                     rest_pose=rest_pose - rest_pose[0])
 

@@ -108,17 +108,12 @@ class PoseBasis:
         return f"PoseBasis(skeleton={self.skeleton.name!r}, k={self.k}, sources={len(self.sources)})"
 
 
-def _hip_pair(skeleton: Skeleton, poses: np.ndarray | None = None) -> tuple[int, int]:
-    """``(left, right)`` joints that define the heading: the first left/right pair hanging from the
-    root (the hips), else the first pair sharing a parent (e.g. the shoulders), else any pair.
-    With ``poses``, pairs less than 1 cm apart on average are skipped (CMU's zero-length
-    ``LHipJoint``/``RHipJoint`` sit on the root, the hips proper are one level down)."""
-    pairs = list(zip(skeleton.left, skeleton.right))
-    ordered = ([p for p in pairs if skeleton.parents[p[0]] == skeleton.root == skeleton.parents[p[1]]]
-               + [p for p in pairs if skeleton.parents[p[0]] == skeleton.parents[p[1]]] + pairs)
-    for l, r in ordered:
-        if poses is None or np.linalg.norm(poses[..., l, :] - poses[..., r, :], axis=-1).mean() > 0.01:
-            return l, r
+def hip_pair(skeleton: Skeleton, poses: np.ndarray | None = None) -> tuple[int, int]:
+    """``(left, right)`` joints that define the heading (:meth:`Skeleton.heading_pair`: the hips,
+    else the shoulders, else any left/right pair); InputError for a skeleton without pairs."""
+    pair = skeleton.heading_pair(poses)
+    if pair is not None:
+        return pair
     raise InputError(f"skeleton {skeleton.name!r} has no left/right joint pairs, so poses cannot be turned to a "
                      f"canonical heading; use align=False (the poses must then share one heading)")
 
@@ -131,7 +126,7 @@ def canonical_poses(poses: np.ndarray, skeleton: Skeleton) -> np.ndarray:
     P = np.asarray(poses, dtype=np.float64)
     r0 = skeleton.root
     P = P - P[..., r0:r0 + 1, :]
-    l, r = _hip_pair(skeleton, P)
+    l, r = hip_pair(skeleton, P)
     hip = P[..., l, :] - P[..., r, :]
     ang = np.arctan2(-hip[..., 2], hip[..., 0])
     return P @ np.swapaxes(rotation_y(-ang), -1, -2)

@@ -70,7 +70,7 @@ class RayEngine:
         self.max_retries = max_retries
         self._actors: list = []
         self._started_ray = False
-        self._n = None
+        self._n: int | None = None
         self.start_timeout_s = 600.0
 
     def describe(self) -> str:
@@ -117,7 +117,7 @@ class RayEngine:
                              f"shows it); give fewer --workers")
         ray.get(ready)             # a worker that failed to start raises here
 
-    def run(self, items: Sequence[Item], on_record: Callable[[dict, int], None]) -> None:
+    def run(self, items: Sequence[Item], on_record: Callable[[dict, int | None], None]) -> None:
         """Lift ``items``, the next one to each actor that finishes; ``on_record`` as each comes back."""
         ray = self.ray
         queue = deque(it.as_dict() for it in items)

@@ -18,11 +18,15 @@ import io
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import InputError
 from .io.atomic import atomic_write
+
+if TYPE_CHECKING:
+    from .kinematics import KinematicFit
 
 __all__ = ["interpolate_frames", "root_trajectory", "write_json", "write_csv", "csv_text", "LIFT_FORMATS",
            "DEFAULT_FORMATS", "parse_formats", "write_lift_outputs", "write_angles_csv"]
@@ -137,7 +141,7 @@ def _on_floor(world: np.ndarray, lifted: np.ndarray, skeleton) -> np.ndarray:
 
 
 def write_lift_outputs(out, stem: str, formats, *, res, world, poses_3d, npz_extra: dict, names, fps: float,
-                       source, status, status_out, photos: bool) -> tuple[dict, list, object]:
+                       source, status, status_out, photos: bool) -> tuple[dict, list, KinematicFit | None]:
     """Write ``formats`` (:data:`LIFT_FORMATS` but ``video``, which the pipeline renders) of one lifted
     person into the folder ``out`` as ``<stem>.<ext>``.
 

@@ -95,7 +95,7 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     for t, why in kp.failed.items():
         status[t] = why
     good = np.array([(m[t] > 0).sum() >= 2 and status[t] == "ok" for t in range(T)])
-    for t in np.flatnonzero(~good):
+    for t in np.flatnonzero(~good).tolist():
         if status[t] == "ok":
             status[t] = "fewer than 2 visible joints"
     if not good.any():

@@ -13,8 +13,9 @@ __all__ = ["choose_mode"]
 def _numbered(names) -> bool:
     """True when every name is one common prefix + a frame number (``frame_0001.png``, ``000123.jpg``)."""
     import re
-    parts = [re.fullmatch(r"(.*?)(\d+)", Path(n).stem) for n in names]
-    return bool(parts) and all(parts) and len({p.group(1) for p in parts}) == 1 and \
+    found = [re.fullmatch(r"(.*?)(\d+)", Path(n).stem) for n in names]
+    parts = [p for p in found if p is not None]
+    return bool(parts) and len(parts) == len(found) and len({p.group(1) for p in parts}) == 1 and \
         len({int(p.group(2)) for p in parts}) == len(parts)
 
 

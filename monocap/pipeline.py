@@ -148,7 +148,8 @@ def _lift_people(persons, info, whole, kind, src, inputs, out: Path, timings: di
     for all, each person's part in ``info["tracks"]``.  A person that cannot be lifted is reported
     and the others go on."""
     stem = _output_stem(inputs)
-    reports, lifted, outputs, notes = [], set(), {}, []
+    reports, outputs, notes = [], {}, []
+    lifted: set[int] = set()
     for (suffix, kp), row in zip(persons, info["tracks"]):
         own: dict = {}
         try:

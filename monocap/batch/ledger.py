@@ -79,6 +79,8 @@ class Ledger:
         return self
 
     def append(self, record: dict) -> None:
+        if self._fd is None:
+            raise RuntimeError(f"{self.path}: append to a ledger that is not open (use it in a with block)")
         line = json.dumps(record, ensure_ascii=False, default=str) + "\n"
         os.write(self._fd, line.encode("utf-8"))
         os.fsync(self._fd)

@@ -104,7 +104,7 @@ class LocalEngine:
                         raise RuntimeError(f"a batch worker died while starting ({_exit_reason(w.process.exitcode)})")
                     waiting.remove(w)
 
-    def run(self, items: Sequence[Item], on_record: Callable[[dict, int], None]) -> None:
+    def run(self, items: Sequence[Item], on_record: Callable[[dict, int | None], None]) -> None:
         """Lift ``items``; ``on_record(record, attempts)`` is called in the driver as each one finishes."""
         from multiprocessing.connection import wait
         queue = deque(it.as_dict() for it in items)
@@ -161,6 +161,7 @@ class LocalEngine:
                     w.id, w.ready = msg[1], True
                     continue
                 it, w.item = w.item, None
+                assert it is not None           # w was busy: it has an item
                 on_record(msg[1], attempts[it["input"]])
                 feed(w)
 

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from .folders import clean_leftovers
-from .items import assign_stems, discover_items, is_keypoint_input
+from .items import Item, assign_stems, discover_items, is_keypoint_input
 from .ledger import LEDGER_NAME, Ledger, is_complete
 from .worker import process_item
 
@@ -50,10 +50,11 @@ def run_batch(inputs: Sequence[str | os.PathLike], outdir: str | os.PathLike, op
         clean_leftovers(out)
         prev = ledger.latest()
         items = assign_stems(paths, {k: r["stem"] for k, r in prev.items() if isinstance(r.get("stem"), str)})
-        todo, skip = [], []
+        todo: list[Item] = []
+        skip: list[dict] = []
         for it in items:
             r = prev.get(it.input)
-            if not force and is_complete(r, out, options):
+            if not force and r is not None and is_complete(r, out, options):
                 skip.append(r)
             else:
                 todo.append(it)

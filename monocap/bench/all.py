@@ -110,8 +110,11 @@ def plot_summary(path, summary: list[list[str]]) -> Path:
     from ..io.atomic import atomic_write
     from ..plots import _pyplot
     plt = _pyplot()
-    rows = [(r[0], number(r[2]) / number(r[1])) for r in summary
-            if number(r[1]) and number(r[2]) and "ground truth" not in r[0]]
+    rows = []
+    for r in summary:
+        thesis, ours = number(r[1]), number(r[2])
+        if thesis and ours and "ground truth" not in r[0]:
+            rows.append((r[0], ours / thesis))
     fig, ax = plt.subplots(figsize=(8, 0.28 * len(rows) + 1.2), dpi=120)
     y = list(range(len(rows)))
     better = [(v >= 1) if "PCK" in label else (v <= 1) for label, v in rows]

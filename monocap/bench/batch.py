@@ -69,7 +69,7 @@ def make_videos(folder: Path, n: int, frames: int, photo: Path = DEFAULT_PHOTO) 
     out = []
     for k in range(n):
         path = folder / f"clip_{k:02d}.mp4"
-        w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, (320, 256))
+        w = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), 10.0, (320, 256))
         for t in range(frames):
             x = (2 * k + t) % 129                # 0..64 px right, then back
             x = x if x <= 64 else 128 - x
@@ -193,7 +193,7 @@ def run(argv: list[str] | None = None) -> int:
         if e not in ("local", "ray"):
             ap.error(f"--engines: unknown engine {e!r} (local, ray)")
     try:
-        workers = [count(w) for w in args.workers.split(",") if w.strip()]
+        workers = [int(count(w)) for w in args.workers.split(",") if w.strip()]     # count() is typed float
     except Exception as e:
         ap.error(f"--workers: {e}")
     if "ray" in engines:
@@ -210,9 +210,10 @@ def run(argv: list[str] | None = None) -> int:
                    [f"started {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average {_loadavg()}"])
     if not videos and args.videos:
         print("videos: skipped (no mediapipe: pip install 'monocap[detect]')\n")
-    rows, results = [], {}
-    with tempfile.TemporaryDirectory(prefix="monocap-bench-batch-") as tmp:
-        tmp = Path(tmp)
+    rows: list[list] = []
+    results: dict[tuple[str, str, int], dict] = {}
+    with tempfile.TemporaryDirectory(prefix="monocap-bench-batch-") as tmp_name:
+        tmp = Path(tmp_name)
         kp = make_keypoint_files(tmp / "keypoints", args.items, args.frames, args.seed)
         work = []
         for method, name in (("kcs", "KCS"), ("repnet", "RepNet")):
@@ -225,7 +226,7 @@ def run(argv: list[str] | None = None) -> int:
         for label, inputs, opts in work:
             for w in workers:
                 for eng in engines:          # local and Ray side by side, so that both see the same machine
-                    best = None
+                    best: dict | None = None
                     for _ in range(args.repeat):
                         k += 1
                         r = run_one(inputs, tmp / f"out{k}", opts, eng, w)
@@ -234,6 +235,7 @@ def run(argv: list[str] | None = None) -> int:
                               f"other busy cores {r['other_cores']:.2f})", file=sys.stderr, flush=True)
                         if best is None or r["items_per_s"] > best["items_per_s"]:
                             best = r
+                    assert best is not None         # --repeat is at least 1
                     results[(label, eng, w)] = best
         for label, _, _ in work:
             for eng in engines:

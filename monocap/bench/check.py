@@ -34,7 +34,7 @@ Key = tuple[str, str, str, str, str]
 def cells_from_markdown(text: str) -> dict[Key, str]:
     """``{(section, benchmark, table title, row label#k, column): cell}`` of every table in a
     report's markdown (the "Runs" table included), the keys of :func:`monocap.bench.report.report_cells`."""
-    out: dict[tuple[str, ...], str] = {}
+    out: dict[Key, str] = {}
     section = bench = ""
     lines = text.splitlines()
     i = 0
@@ -56,7 +56,8 @@ def cells_from_markdown(text: str) -> dict[Key, str]:
                 body.append([c.strip() for c in lines[j].strip().strip("|").split("|")])
                 j += 1
             if len(body) >= 2:
-                header, seen = body[0], {}
+                header = body[0]
+                seen: dict[str, int] = {}
                 for r in body[2:]:
                     k = seen[r[0]] = seen.get(r[0], 0) + 1
                     for h, c in zip(header[1:], r[1:]):
@@ -125,7 +126,8 @@ def compare_cells(reference: dict[Key, str], new: dict[Key, str], tolerance: flo
                 bad.append(f"changed: {where}: reference {v}, now {cur[key]} (not a finite number)")
             continue
         allowed = check_tolerance(key[0], v, tolerance)
-        if number(cur[key]) is None or abs(number(cur[key]) - number(v)) > allowed * (1 + 1e-9):
+        now, was = number(cur[key]), number(v)
+        if now is None or was is None or abs(now - was) > allowed * (1 + 1e-9):
             bad.append(f"changed: {where}: reference {v}, now {cur[key]} (allowed difference {allowed:.3g})")
     for key, v in cur.items():
         if key not in ref and number(v) is not None:

@@ -44,7 +44,9 @@ def splice(pieces: list[np.ndarray], skeleton: Skeleton, edge: int = 5) -> tuple
     beyond the previous piece's last root position; heights are kept (feet stay on the floor).
     Returns ``(poses (sum T_i, J, 3), [(start, end) per piece])``.
     """
-    out, ranges, n = [], [], 0
+    out: list[np.ndarray] = []
+    ranges: list[tuple[int, int]] = []
+    n = 0
     r0 = skeleton.root
     for P in pieces:
         P = np.asarray(P, dtype=np.float64)

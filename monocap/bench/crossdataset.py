@@ -113,7 +113,7 @@ def _cmu_eval(seqs, lifters: dict, cond: _Cond, seeds, ej, lengths=None) -> dict
     """Per model and group: mean over sequences of (PA-MPJPE, MPJPE) in mm; one lift per model."""
     sk = get_skeleton("h36m17")
     miss = _sh_missing()
-    Ws, Gs, owner = [], [], []
+    Ws, Gs, owners = [], [], []
     for k, s in enumerate(seqs):
         P = retarget(s.poses, lengths) if cond.retargeted else s.poses
         for seed in seeds:
@@ -124,8 +124,8 @@ def _cmu_eval(seqs, lifters: dict, cond: _Cond, seeds, ej, lengths=None) -> dict
                 W = W + np.random.default_rng(10000 + seed).normal(0.0, cond.noise_px, W.shape)
             Ws.append(W)
             Gs.append(obs.poses_cam)
-            owner.append(np.full(len(W), k))
-    W, G, owner = np.concatenate(Ws), np.concatenate(Gs), np.concatenate(owner)
+            owners.append(np.full(len(W), k))
+    W, G, owner = np.concatenate(Ws), np.concatenate(Gs), np.concatenate(owners)
     vis = np.ones(W.shape[:2])
     vis[:, miss] = 0.0
     out = {}
@@ -254,8 +254,8 @@ def run(argv: list[str] | None = None) -> int:
                          "outputs forgiven, as in the author's evaluation code)"))):
         rows = []
         for c in conds:
-            for n, lf in all_lifters.items():
-                if i > 0 and lf is None:
+            for n, lifter in all_lifters.items():
+                if i > 0 and lifter is None:
                     continue
                 r = results[c.label][n]
                 rows.append([c.label, n] + [r[g][i] for g in groups] + [r["mean"][i]])
@@ -263,16 +263,16 @@ def run(argv: list[str] | None = None) -> int:
     print("* mean of the walk35, walk (other subjects), run/jog and jump columns (13_11 is inside 'jump').\n")
 
     el_seeds = seeds[:max(1, len(seeds) // 2)]
-    rows = {n: [n] for n in all_lifters}
+    sweep: dict[str, list] = {n: [n] for n in all_lifters}
     for el in (ELEVATIONS[1::2] if args.quick else ELEVATIONS):
         r = _cmu_eval(seqs, all_lifters, _Cond(f"el {el}", elevation=el, retargeted=lengths is not None), el_seeds,
                       ej, lengths)
         for n in all_lifters:
-            rows[n].append(r[n]["mean"][0])
+            sweep[n].append(r[n]["mean"][0])
     print_table(f"CMU MoCap, elevation sweep ({'H36M bones, ' if lengths is not None else ''}weak perspective, clean, "
                 f"random azimuth, seeds {el_seeds[0]}..{el_seeds[-1]}): PA-MPJPE (mm), mean of classes",
                 ["model"] + [f"el {e:g}°" for e in (ELEVATIONS[1::2] if args.quick else ELEVATIONS)],
-                list(rows.values()))
+                list(sweep.values()))
     print("Human3.6M's four cameras see the pelvis from 6-9 degrees above (median per camera and subject, "
           "4.3-5.9 m away; cameras.h5), so every training view is near el 0-15; PROTOCOLS.md's CMU range is "
           "-10..30 degrees.\n")
@@ -281,8 +281,8 @@ def run(argv: list[str] | None = None) -> int:
         rows = []
         for n in lifters:
             row = [n, h36m[n][0]]
-            for c in ("weak, clean", f"weak, {nz}", "H36M bones: weak, clean", f"H36M bones: weak, {nz}"):
-                v = results[c][n]["mean"][0]
+            for cname in ("weak, clean", f"weak, {nz}", "H36M bones: weak, clean", f"H36M bones: weak, {nz}"):
+                v = results[cname][n]["mean"][0]
                 row += [v, v / h36m[n][0]]
             rows.append(row + [h36m[n][1], results["H36M bones: weak, clean"][n]["mean"][1]])
         print_table("Summary: Human3.6M S9/S11 (training distribution) vs CMU (unseen poses and views), PA-MPJPE mm "

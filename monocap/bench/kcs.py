@@ -124,11 +124,11 @@ def run(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
 
     for cond in conds:
-        rows = []
+        rows: list[list] = []
         for label in methods:
-            row = [label] + [group_mean(results, label, cond, col) for col in COLUMNS[:-1]]
-            row.append(float(np.mean(row[3:7])))       # h36m mean of the four action columns (NaN if one is missing)
-            rows.append(row)
+            vals = [group_mean(results, label, cond, col) for col in COLUMNS[:-1]]
+            # h36m mean of the four action columns (NaN if one is missing)
+            rows.append([label, *vals, float(np.mean(vals[2:6]))])
         rows.append(["thesis KCS (Table 4.2)"] + [THESIS_KCS[c] for c in COLUMNS])
         rows.append(["thesis 4.1 (Table 4.2)"] + [THESIS_41[c] for c in COLUMNS])
         rows.append(["thesis [2] (Table 4.2)"] + [THESIS_AKHTER[c] for c in COLUMNS])
@@ -201,12 +201,14 @@ def h36m_detections(cmd: str, workers, quick: bool = False) -> int:
     results = parallel_map(_sh_task, items, workers, progress="kcs h36m-sh")
     wall = time.perf_counter() - t0
     cols = [f"h36m {k}" for k in actions]
-    rows = []
+    rows: list[list] = []
+    means: list[list[float]] = []          # per row: the columns, then their mean
     for label, _, _ in SH_ROWS:
-        row = [label] + [group_mean(results, label, "sh", c) for c in cols]
-        rows.append(row + [float(np.mean(row[1:]))])
-    base = rows[2]
-    rows.append(["KCS + person fit / mean-pose depth"] + [a / b for a, b in zip(rows[1][1:], base[1:])])
+        vals = [group_mean(results, label, "sh", c) for c in cols]
+        means.append(vals + [float(np.mean(vals))])
+        rows.append([label, *means[-1]])
+    base = means[2]
+    rows.append(["KCS + person fit / mean-pose depth"] + [a / b for a, b in zip(means[1], base)])
     print_table(f"PA-MPJPE (mm), Human3.6M S9/S11 Stacked-Hourglass detections ({len(items)} sequence-camera pairs, "
                 f"16 joints)", ["method"] + cols + ["mean"], rows)
     print_runtime(results, [r[0] for r in SH_ROWS], wall)

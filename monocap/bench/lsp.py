@@ -29,6 +29,7 @@ import time
 import numpy as np
 
 from ..cliargs import OneLineParser, count, non_negative_count
+from ..errors import InputError
 from .common import command_line, print_preamble, print_table, require_data
 
 #: LSP joint order -> BlazePose landmark names (neck: mean of the shoulders; head top: none)
@@ -107,15 +108,15 @@ def run(argv: list[str] | None = None) -> int:
             world.append(det.last_world)
             kept.append(k)
     t_det = time.perf_counter() - t0
-    det_ok = np.array(det_ok)
+    detected = np.array(det_ok)
     # PCK over detected images only: recount the labelled joints of the detected images
     tot_det = np.zeros(13)
-    for k in np.flatnonzero(det_ok):
+    for k in np.flatnonzero(detected).tolist():
         lab, vis = J[:, :2, k], J[:, 2, k] > 0
         tot_det += vis[:13] & (np.linalg.norm(lab[9] - lab[2]) > 0)
     rows = [[LSP_NAMES[j], 100 * hits[j] / max(tot_det[j], 1), 100 * hits[j] / max(total[j], 1)] for j in range(13)]
     rows.append(["all 13", 100 * hits.sum() / max(tot_det.sum(), 1), 100 * hits.sum() / max(total.sum(), 1)])
-    print(f"detected: {int(det_ok.sum())} of {n} images ({100 * det_ok.mean():.1f} %); detection {t_det:.1f} s "
+    print(f"detected: {int(detected.sum())} of {n} images ({100 * detected.mean():.1f} %); detection {t_det:.1f} s "
           f"({n / t_det:.1f} images/s){'; upscaled to min side ' + str(args.min_side) if args.min_side else ''}\n")
     print_table("PCK@0.2 (torso) of BlazePose mapped to LSP joints, %", ["joint", "detected images", "all images"],
                 rows)
@@ -221,7 +222,10 @@ def _panel(path, kept, poses, data_dir, labels, n, sk) -> None:
     fig, axes = plt.subplots(len(pick), 1 + 2 * len(methods), figsize=(2.0 * (1 + 2 * len(methods)), 2.2 * len(pick)))
     axes = np.atleast_2d(axes)
     for r, i in enumerate(pick):
-        img = cv2.cvtColor(cv2.imread(str(data_dir / "images" / f"im{kept[i] + 1:05d}.jpg")), cv2.COLOR_BGR2RGB)
+        bgr = cv2.imread(str(data_dir / "images" / f"im{kept[i] + 1:05d}.jpg"))
+        if bgr is None:
+            raise InputError(f"{data_dir / 'images'}: image im{kept[i] + 1:05d}.jpg cannot be read")
+        img = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
         ax = axes[r, 0]
         ax.imshow(img)
         lab = labels[:, :, i]

@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cliargs import OneLineParser, count
-from ..methods.pca.basis import fit_basis
+from ..methods.pca.basis import PoseBasis, fit_basis
 from ..geometry import procrustes_align
 from ..metrics import pa_mpjpe, thesis_error_e
 from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
@@ -101,7 +101,7 @@ THESIS_41_H36M = {c: TABLE_4_2["4.1"][c] for c in H36M_COLUMNS + ["h36m mean"]}
 _Z_TO_Y_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 
 
-def _h36m_bases() -> dict[str, object]:
+def _h36m_bases() -> dict[str, PoseBasis]:
     """One basis per Table 4.2 action from the training subjects S1, S5, S6, S7, S8 (all takes)."""
     from ..io.videopose3d import H36M_TRAIN_SUBJECTS, h36m_sequences, load_h36m_3d
     from .common import H36M_TABLE_ACTIONS
@@ -194,7 +194,7 @@ def sweep(walks, jumps, paths: int, workers, plot_dir=None) -> None:
     res = parallel_map(_sweep_task, items, workers, progress="pca sweep")
     for what, values in (("k", SWEEP_K), ("beta", SWEEP_BETA)):
         labels = sorted({key[0] for r in res for key in r if isinstance(key, tuple) and key[1] == what})
-        rows = []
+        rows: list[list] = []
         for label in labels:
             for g in COLUMNS:
                 sel = [r for r in res if r["group"] == g]
@@ -305,10 +305,11 @@ def table41(walks, paths: int, workers, test_walks=None) -> None:
     print_table(f"Table 4.1: e (Eq. 4.26, cm) of per-frame PA-aligned reconstructions; walk {n['walk']}, run "
                 f"{n['run']}, jump {n['jump']} sequences x {paths} paths; k={K}, leave-one-trial-out bases",
                 ["method"] + sum([[g, f"{g} thesis"] for g in TABLE41_COLUMNS], []), rows)
-    rows = [[f"np beta={b:g}"] + [mean(g, ("np", b)) for g in TABLE41_COLUMNS] for b in (0.0,) + TABLE41_BETAS]
-    rows += [[f"np all beta={b:g}"] + [mean(g, ("np all", b)) for g in TABLE41_COLUMNS]
+    grid: list[list] = [[f"np beta={b:g}"] + [mean(g, ("np", b)) for g in TABLE41_COLUMNS]
+                        for b in (0.0,) + TABLE41_BETAS]
+    grid += [[f"np all beta={b:g}"] + [mean(g, ("np all", b)) for g in TABLE41_COLUMNS]
              for b in (0.0,) + TABLE41_BETAS]
-    print_table("Table 4.1 beta grid: e (cm)", ["method"] + TABLE41_COLUMNS, rows)
+    print_table("Table 4.1 beta grid: e (cm)", ["method"] + TABLE41_COLUMNS, grid)
 
 
 def build_parser() -> OneLineParser:

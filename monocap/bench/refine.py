@@ -36,14 +36,14 @@ _TRAIN = ("S1", "S5", "S6", "S7", "S8")
 _FPS = 10.0          # the shared Human3.6M copy is subsampled to 10 Hz
 #: the tuning grids (frames and Hz at 10 Hz; one-euro's d_cutoff stays at the paper's 1 Hz); the 2D grid is
 #: coarser because every one of its points lifts the whole tuning set again
-_GRIDS = {
+_GRIDS: dict[str, list[dict[str, float]]] = {
     "one-euro": [{"cutoff": c, "beta": b, "d_cutoff": 1.0} for c in (0.5, 1.0, 2.0, 3.0, 4.0)
                  for b in (0.0, 0.3, 1.0, 3.0, 10.0)],
     "savgol": [{"window": w, "order": o} for w in (3, 5, 7, 9, 11, 15, 19) for o in (1, 2, 3) if o < w],
     "butterworth": [{"cutoff": c, "order": o} for c in (0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0) for o in (2, 4)],
     "gaussian": [{"sigma": s} for s in (0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 2.5, 3.0)],
 }
-_GRIDS_2D = {
+_GRIDS_2D: dict[str, list[dict[str, float]]] = {
     "one-euro": [{"cutoff": c, "beta": b, "d_cutoff": 1.0} for c in (1.0, 2.0, 4.0) for b in (0.0, 10.0)],
     "savgol": [{"window": w, "order": o} for w, o in ((5, 1), (9, 2), (9, 3), (13, 3))],
     "butterworth": [{"cutoff": c, "order": 2} for c in (1.0, 1.5, 2.0, 3.0)],

@@ -165,10 +165,10 @@ def run(argv: list[str] | None = None) -> int:
                 [float(res_gt["sym"].mean()), float(res_gt["sym"].std()), float(res_gt["sym"].max())]]
         for sigma in (float(s) for s in args.noise.split(",") if s.strip()):
             r = _evaluate(ts, gt, ts.gt2d + rng.normal(0.0, sigma, ts.gt2d.shape), None)
-            key = int(sigma) if sigma.is_integer() else sigma
-            if f"5.6 +N(0,{key})" in THESIS:
-                rows.append(_row(f"thesis GT+N(0,{key})", THESIS[f"5.6 +N(0,{key})"], acts) + list(THESIS_SYM[key]))
-            rows.append(_row(f"monocap GT+N(0,{key})", _per_action(ts, r["pa"]), acts) +
+            sig = int(sigma) if sigma.is_integer() else sigma
+            if f"5.6 +N(0,{sig})" in THESIS:
+                rows.append(_row(f"thesis GT+N(0,{sig})", THESIS[f"5.6 +N(0,{sig})"], acts) + list(THESIS_SYM[sig]))
+            rows.append(_row(f"monocap GT+N(0,{sig})", _per_action(ts, r["pa"]), acts) +
                         [float(r["sym"].mean()), float(r["sym"].std()), float(r["sym"].max())])
         print_table(f"Table 5.6: ground-truth 2D + Gaussian noise (PA-MPJPE mm; symmetry mm), noise seed {args.seed}",
                     ["Protocol-II"] + short + ["Avg.", "sym mean", "sym std", "sym max"], rows)

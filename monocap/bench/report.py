@@ -14,6 +14,7 @@ import math
 import re
 import shlex
 from dataclasses import dataclass, field
+from typing import Sequence
 
 from .registry import Benchmark
 from .table import Table
@@ -151,9 +152,8 @@ def summary_rows(section: str, job_results: list[tuple[JobResult, list[Table]]])
                     for c in paired:
                         if cols and c not in cols:
                             continue
-                        tc = idx.get(f"{c} thesis", idx.get(f"thesis {c}"))
-                        ours, th = number(r[idx[c]]), number(r[tc])
-                        if ours is not None and th is not None:
+                        tc = idx[f"{c} thesis"] if f"{c} thesis" in idx else idx[f"thesis {c}"]
+                        if number(r[idx[c]]) is not None and number(r[tc]) is not None:
                             out.append([f"{section} {c}: {r[0]}", r[tc], r[idx[c]], ""])
                 continue
             pairs = _pairs(tab)
@@ -235,7 +235,7 @@ def report_cells(results: list[JobResult]) -> dict[tuple[str, str, str, str, str
 
 
 def render_report(results: list[JobResult], *, command: str, quick: bool, wall_s: float, machine: str,
-                  plots: list[str] = (), notes: list[str] = ()) -> str:
+                  plots: Sequence[str] = (), notes: Sequence[str] = ()) -> str:
     """The markdown of docs/RESULTS.md (or RESULTS_quick.md) from the captured job results."""
     by_section = _section_tables(results)
     date = datetime.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")

@@ -11,7 +11,7 @@ __all__ = ["TABLE_4_1", "TABLE_4_1_NRSFM", "TABLE_4_2", "H36M_ACTIONS", "TABLE_5
            "TABLE_5_5_5_6_SYMMETRY", "MARTINEZ_P1", "MARTINEZ_P2"]
 
 #: Table 4.1: e (Eq. 4.26, cm) on CMU walk / run / jump, rows of the Sec. 4.1 models.
-TABLE_4_1 = {"periodic": {"walk": 0.784, "run": 0.968, "jump": None},
+TABLE_4_1: dict[str, dict[str, float | None]] = {"periodic": {"walk": 0.784, "run": 0.968, "jump": None},
              "np (beta=0)": {"walk": 0.295, "run": 0.661, "jump": 1.226},
              "best": {"walk": 0.183, "run": 0.523, "jump": 1.090},
              "np all": {"walk": 0.334, "run": 2.805, "jump": 1.313}}

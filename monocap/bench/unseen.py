@@ -159,7 +159,7 @@ def run(argv: list[str] | None = None) -> int:
     for cond in conds:
         for label in rows:
             per = subject_means(results, label, cond)
-            worst = max(per, key=per.get)
+            worst = max(per, key=lambda s: per[s])
             rest = [per[s] for s in others if s in per]
             summary.append([label, cond, float(np.mean(list(per.values()))), f"{per[worst]:.2f} ({worst})",
                             float(np.mean(rest)) if rest else float("nan"), per.get("35", float("nan"))])
@@ -170,9 +170,9 @@ def run(argv: list[str] | None = None) -> int:
                  f"mean without {','.join(TUNING_SUBJECTS)}", "subject 35"], summary)
 
     cond = conds[0]
-    per = {label: subject_means(results, label, cond) for label in rows}
+    by_label = {label: subject_means(results, label, cond) for label in rows}
     table = [[s, sum(1 for r in results if r["subject"] == s and r["cond"] == cond and r["view"] == 0)]
-             + [per[label].get(s, float("nan")) for label in rows] for s in subjects]
+             + [by_label[label].get(s, float("nan")) for label in rows] for s in subjects]
     print_table(f"PA-MPJPE (mm) per unseen subject, {cond}", ["subject", "walks"] + list(rows), table)
 
     tab = []

@@ -21,12 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from ..cliargs import OneLineParser, count
+from ..errors import InputError
 from .common import add_photo_option, command_line, print_preamble, print_table, read_photo
 
 def _photo_clip(path: Path, photo: Path, frames: int, fps: float = 30.0) -> Path:
     import cv2
     src = read_photo(photo)
-    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (640, 480))
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), fps, (640, 480))
     for t in range(frames):
         ph = 2 * np.pi * t / max(frames, 1)
         size = int(300 + 60 * np.sin(ph))
@@ -50,9 +51,11 @@ def _lsp_clip(path: Path, frames: int, fps: float = 30.0) -> Path | None:
     if d is None or not d.is_dir():
         return None
     files = sorted(d.glob("*.jpg"))[:frames]
-    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (640, 480))
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), fps, (640, 480))
     for f in files:
         img = cv2.imread(str(f))
+        if img is None:
+            raise InputError(f"{f}: cannot be read as an image (bench video's LSP clip)")
         k = min(640 / img.shape[1], 480 / img.shape[0])
         img = cv2.resize(img, (int(img.shape[1] * k), int(img.shape[0] * k)))
         canvas = np.zeros((480, 640, 3), np.uint8)
@@ -79,8 +82,8 @@ def run(argv: list[str] | None = None) -> int:
     cmd = command_line("video", argv)
     print_preamble("monocap bench video", cmd)
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
         clips = {"photo (pan/zoom, tracking)": _photo_clip(tmp / "photo.mp4", args.photo, args.frames),
                  "lsp (new person every frame)": _lsp_clip(tmp / "lsp.mp4", args.frames)}
         for label, clip in clips.items():

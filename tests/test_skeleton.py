@@ -419,3 +419,25 @@ def test_convert_refuses_a_skeleton_object_whose_content_differs_from_its_builti
     with pytest.raises(KeyError) as e:
         convert(W, imposter, "h36m17")
     assert "convert source: skeleton name 'coco17' is a built-in skeleton's" in e.value.args[0]
+
+
+def test_builtin_arms_are_mirror_chains_of_each_skeleton():
+    """The arm of every built-in definition: shoulder -> elbow -> wrist down its tree, and the right
+    arm the left one mirrored by the skeleton's own left/right pairs."""
+    from monocap.skeleton import builtin_defs
+    for name, d in builtin_defs().items():
+        sk = get_skeleton(name)
+        left, right = ([sk.index(n) for n in arm] for arm in d.arms)
+        for arm in (left, right):
+            assert sk.parents[arm[1]] == arm[0] and sk.parents[arm[2]] == arm[1], name
+        assert list(sk.flip_indices()[left]) == right, name
+
+
+def test_heading_pair_is_the_hips_skipping_zero_length_pairs():
+    h17 = get_skeleton("h36m17")
+    assert h17.heading_pair() == (h17.index("LHip"), h17.index("RHip"))
+    cmu = get_skeleton("cmu38")
+    assert cmu.heading_pair() == (cmu.index("LHipJoint"), cmu.index("RHipJoint"))
+    # on poses, CMU's zero-length hip joints (on the root) are passed over for the hips proper
+    assert cmu.heading_pair(cmu.rest_pose) == (cmu.index("LeftHip"), cmu.index("RightHip"))
+    assert Skeleton("chain", ("a", "b"), (-1, 0)).heading_pair() is None

@@ -31,28 +31,13 @@ from .custom import load_skeleton_file, resolve_skeleton, skeleton_from_json
 from .jointmaps import JointMap, convert, get_joint_map
 
 __all__ = [
-    "Skeleton",
-    "get_skeleton",
-    "list_skeletons",
-    "skeleton_from_json",
-    "load_skeleton_file",
-    "resolve_skeleton",
-    "builtin_mismatch",
-    "builtin_defs",
-    "BuiltinDef",
-    "convert",
-    "JointMap",
-    "get_joint_map",
-    "bones_from_poses",
-    "poses_from_bones",
-    "kcs_psi",
-    "bone_lengths",
-    "lr_by_name",
-    "H36M32_NAMES",
-    "H36M17_NAMES",
-    "H36M32_TO_17",
-    "MPII16_NAMES",
-    "COCO17_NAMES",
-    "CMU38_NAMES",
-    "CMU31_NAMES",
+    # core
+    "Skeleton", "bones_from_poses", "poses_from_bones", "kcs_psi", "bone_lengths", "lr_by_name",
+    # builtins
+    "get_skeleton", "list_skeletons", "builtin_mismatch", "builtin_defs", "BuiltinDef",
+    "H36M32_NAMES", "H36M17_NAMES", "H36M32_TO_17", "MPII16_NAMES", "COCO17_NAMES", "CMU38_NAMES", "CMU31_NAMES",
+    # custom
+    "skeleton_from_json", "load_skeleton_file", "resolve_skeleton",
+    # jointmaps
+    "convert", "JointMap", "get_joint_map",
 ]

@@ -19,7 +19,7 @@ import sys
 import numpy as np
 
 from ..cliargs import number, positive
-from ..methods.pca.basis import _hip_pair
+from ..methods.pca.basis import hip_pair
 from ..geometry import rotation_y
 from ..skeleton import Skeleton
 from ..cliargs import OneLineParser
@@ -30,7 +30,7 @@ __all__ = ["splice", "cmu_splice", "run"]
 
 def _heading(P: np.ndarray, skeleton: Skeleton) -> float:
     """Mean hip-line angle (rad, the convention of :func:`monocap.methods.pca.basis.canonical_poses`)."""
-    l, r = _hip_pair(skeleton)
+    l, r = hip_pair(skeleton)
     hip = (P[:, l] - P[:, r]).mean(0)
     return float(np.arctan2(-hip[2], hip[0]))
 
@@ -44,7 +44,9 @@ def splice(pieces: list[np.ndarray], skeleton: Skeleton, edge: int = 5) -> tuple
     beyond the previous piece's last root position; heights are kept (feet stay on the floor).
     Returns ``(poses (sum T_i, J, 3), [(start, end) per piece])``.
     """
-    out, ranges, n = [], [], 0
+    out: list[np.ndarray] = []
+    ranges: list[tuple[int, int]] = []
+    n = 0
     r0 = skeleton.root
     for P in pieces:
         P = np.asarray(P, dtype=np.float64)

@@ -3,15 +3,15 @@
 * :mod:`.basis` -- the base poses: PCA of mocap poses in the canonical frame, the shipped
   walk / run / jump bases, their file format (``monocap basis fit``);
 * :mod:`.reconstruct` -- the reconstruction: per-frame weak-perspective cameras with the flip
-  regulariser, per-frame coefficients with the bone-length-variance regulariser (Eq. 4.10), or
-  periodic (sine) coefficients (Sec. 4.1.6.7);
+  regulariser, per-frame coefficients with the bone-length-variance regulariser (Eq. 4.10);
+* :mod:`.periodic` -- periodic (sine) coefficients (Sec. 4.1.3);
 * :mod:`.classify` -- motion classification (Sec. 4.1.6.9): periodic / non-periodic segments from
   the periodic model's 2D error, and ``pca-auto``, which reconstructs each with its model.
 """
 from .basis import SHIPPED_BASES, PoseBasis, fit_basis, load_basis, save_basis
 from .classify import PCAAutoOptions, classify_motion, reconstruct_pca_auto
-from .reconstruct import (PCAOptions, PCAPeriodicOptions, periodic_coefficients, periodic_init, reconstruct_pca,
-                          reconstruct_pca_periodic)
+from .periodic import PCAPeriodicOptions, periodic_coefficients, periodic_init, reconstruct_pca_periodic
+from .reconstruct import PCAOptions, reconstruct_pca
 
 __all__ = ["PoseBasis", "fit_basis", "load_basis", "save_basis", "SHIPPED_BASES", "reconstruct_pca",
            "reconstruct_pca_periodic", "reconstruct_pca_auto", "classify_motion", "periodic_init",

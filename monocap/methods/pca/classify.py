@@ -46,7 +46,8 @@ from . import basis as _basis
 from ...errors import InputError
 from ...options import non_negative, option
 from ..base import Reconstruction, check_observations
-from .reconstruct import _BASIS_HELP, _BETA_HELP, reconstruct_pca, reconstruct_pca_periodic
+from .periodic import reconstruct_pca_periodic
+from .reconstruct import BASIS_HELP, BETA_HELP, reconstruct_pca
 from ...skeleton import Skeleton
 
 __all__ = ["Segment", "periodic_error_curve", "classify_motion", "reconstruct_pca_auto", "PCAAutoOptions",
@@ -236,8 +237,8 @@ def classify_motion(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
 class PCAAutoOptions:
     """The options of :func:`reconstruct_pca_auto` a user sets (``monocap reconstruct --method
     pca-auto``; ``monocap classify`` has the classification's own); ``basis`` is required."""
-    basis: str = option(help=_BASIS_HELP)
-    beta: float = option(3.0, _BETA_HELP, type=non_negative)
+    basis: str = option(help=BASIS_HELP)
+    beta: float = option(3.0, BETA_HELP, type=non_negative)
 
 
 def reconstruct_pca_auto(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,

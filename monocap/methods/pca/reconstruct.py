@@ -1,4 +1,6 @@
-"""Learned pose bases with periodic and non-periodic constraints (thesis Sec. 4.1, Algorithm 1).
+"""Learned pose bases with periodic and non-periodic constraints (thesis Sec. 4.1, Algorithm 1): the
+per-frame (non-periodic) model and the pieces both models share; the periodic one is
+:mod:`monocap.methods.pca.periodic`.
 
 Model (Eqs. 4.1-4.7, rows form): ``X_t = Q_0 + sum_l theta_{t,l} Q_l`` with a fixed learned basis
 (:class:`monocap.methods.pca.basis.PoseBasis`, canonical frame Y up) and a weak-perspective camera per frame,
@@ -39,7 +41,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import cast
 
 import numpy as np
 
@@ -51,37 +52,27 @@ from ...options import count, non_negative, option
 from ..base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
 from ..common import alternate, image_translations, normalise_2d, reprojection_rms
 
-__all__ = ["PCAOptions", "PCAPeriodicOptions", "reconstruct_pca", "reconstruct_pca_periodic", "periodic_init",
-           "periodic_coefficients"]
+__all__ = ["PCAOptions", "reconstruct_pca", "prepare", "LinearResidual", "BoneLengths", "alternate_per_frame",
+           "check_basis_args", "BASIS_HELP", "BETA_HELP"]
 
 #: the help of the options the pca methods share (one text, so that the flag's help says it once)
-_BASIS_HELP = "pose basis, a shipped one (walk, run, jump) or a file from `monocap basis fit`"
-_BETA_HELP = "bone-length variance weight, Eq. 4.21"
+BASIS_HELP = "pose basis, a shipped one (walk, run, jump) or a file from `monocap basis fit`"
+BETA_HELP = "bone-length variance weight, Eq. 4.21"
 
 
 @dataclass(frozen=True)
 class PCAOptions:
     """The options of :func:`reconstruct_pca` a user sets (``monocap reconstruct --method pca``)."""
-    basis: str | None = option(None, _BASIS_HELP)
-    beta: float = option(3.0, _BETA_HELP, type=non_negative)
+    basis: str | None = option(None, BASIS_HELP)
+    beta: float = option(3.0, BETA_HELP, type=non_negative)
     relative_variance: bool = option(False, "relative bone-length variance")
     k: int | None = option(None, "use only the first K base poses of the basis", flag="--basis-k", type=count)
     iterations: int = option(20, "camera/coefficient alternations, at most", type=count)
     gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
 
 
-@dataclass(frozen=True)
-class PCAPeriodicOptions:
-    """The options of :func:`reconstruct_pca_periodic` a user sets (``--method pca-periodic``)."""
-    basis: str | None = option(None, _BASIS_HELP)
-    k: int | None = option(None, "use only the first K base poses of the basis", flag="--basis-k", type=count)
-    offset: bool = option(False, "also fit a constant per coefficient")
-    iterations: int = option(20, "camera/coefficient alternations, at most", type=count)
-    gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
-
-
 # ----------------------------------------------------------------------------- shared pieces
-def _prepare(keypoints_2d, skeleton, confidence, basis, k=None,
+def prepare(keypoints_2d, skeleton, confidence, basis, k=None,
              ) -> tuple[_basis.PoseBasis, np.ndarray, np.ndarray, np.ndarray, float]:
     if basis is None:
         raise InputError("a pose basis is required: basis='walk' | 'run' | 'jump' or a file from "
@@ -98,7 +89,7 @@ def _prepare(keypoints_2d, skeleton, confidence, basis, k=None,
     return basis, Wn, m, mu, spread
 
 
-class _Linear:
+class LinearResidual:
     """The reprojection residual as an affine map of the coefficients, per frame:
     ``r_t = r0_t - A_t theta_t`` ``(T, 2J)``, with ``A_t`` ``(T, 2J, k)``, weights
     ``sqrt(m / T) / s_t`` and the translation eliminated by per-frame centring (visible joints)."""
@@ -133,7 +124,7 @@ class _Linear:
         return np.swapaxes(L, 1, 2), rhs, const
 
 
-class _Bones:
+class BoneLengths:
     """Bone lengths of ``Q_0 + theta Q`` and their derivatives, vectorised over frames."""
 
     def __init__(self, basis: _basis.PoseBasis, skeleton: Skeleton, relative: bool):
@@ -152,7 +143,7 @@ class _Bones:
         return V, np.maximum(L, 1e-12)
 
 
-def _coefficients_np(lin: _Linear, bones: _Bones, theta, beta: float, max_iter: int = 30):
+def _coefficients_np(lin: LinearResidual, bones: BoneLengths, theta, beta: float, max_iter: int = 30):
     """Levenberg-Marquardt for the non-periodic coefficient step (Eq. 4.22), see module docstring."""
     T, k = theta.shape
     A = lin.A
@@ -206,7 +197,7 @@ def _coefficients_np(lin: _Linear, bones: _Bones, theta, beta: float, max_iter: 
     return theta, f
 
 
-def _alternate_np(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose=False):
+def alternate_per_frame(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose=False):
     """Algorithm 1 with the non-periodic coefficient step; returns ``(theta, K, history, objective)``."""
     theta = np.zeros((W.shape[0], basis.k))
     K, _ = estimate_weak_perspective(W, basis.mean, m, gamma=gamma)            # mean-pose start (Sec. 4.1.5)
@@ -215,7 +206,7 @@ def _alternate_np(W, m, basis, bones, beta, gamma, iterations, tol, spread, verb
 
     def coefficient_step(K):
         nonlocal theta
-        theta, f = _coefficients_np(_Linear(W, m, K, basis), bones, theta, beta)
+        theta, f = _coefficients_np(LinearResidual(W, m, K, basis), bones, theta, beta)
         objective.append(f)
         return basis.poses(theta)
 
@@ -224,7 +215,7 @@ def _alternate_np(W, m, basis, bones, beta, gamma, iterations, tol, spread, verb
     return theta, K, history + steps, objective
 
 
-def _check_basis_args(iterations, tol):
+def check_basis_args(iterations, tol):
     if isinstance(iterations, bool) or int(iterations) != iterations or iterations < 1:
         raise InputError(f"iterations must be a positive integer, got {iterations!r}")
     if not tol >= 0:
@@ -272,12 +263,12 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         (90, 17, 3)
     """
     t_start = time.perf_counter()
-    basis, W, m, mu, spread = _prepare(keypoints_2d, skeleton, confidence, basis, k)
-    _check_basis_args(iterations, tol)
+    basis, W, m, mu, spread = prepare(keypoints_2d, skeleton, confidence, basis, k)
+    check_basis_args(iterations, tol)
     if not beta >= 0:
         raise InputError(f"beta must be >= 0, got {beta!r}")
-    bones = _Bones(basis, skeleton, relative_variance)
-    theta, K, history, objective = _alternate_np(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose)
+    bones = BoneLengths(basis, skeleton, relative_variance)
+    theta, K, history, objective = alternate_per_frame(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose)
     X = basis.poses(theta)
     it = len(objective)
     t = image_translations(W, m, X, K)
@@ -286,145 +277,5 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
             "options": {"beta": beta, "gamma": gamma, "relative_variance": relative_variance,
                         "iterations": iterations, "tol": tol, "k": basis.k}}
-    return Reconstruction(poses_3d=X, cameras=K * spread, translations=t * spread + mu, skeleton=skeleton,
-                          diagnostics=diag)
-
-
-# ----------------------------------------------------------------------------- periodic
-def periodic_coefficients(alpha, omega, phi, frames: int | np.ndarray) -> np.ndarray:
-    """``theta_l(t) = alpha_l sin(omega_l t + phi_l)`` (Eq. 4.18) ``(T, k)`` at frames ``0..T-1``
-    (or the given frame numbers); ``omega`` in radians per frame."""
-    t = np.arange(cast(int, frames)) if np.ndim(frames) == 0 else np.asarray(frames, dtype=np.float64)
-    return np.asarray(alpha) * np.sin(np.asarray(omega) * t[:, None] + np.asarray(phi))
-
-
-def periodic_init(theta: np.ndarray, omega_min: float | None = None, omega_max: float = np.pi / 2,
-                  grid: int = 600) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Best single sinusoid per coefficient track ``theta`` ``(T, k)`` by a grid over omega.
-
-    For every ``omega`` of a grid (from ``omega_min``, default half a cycle per sequence, to
-    ``omega_max`` rad/frame, default a 4-frame period) and every track, ``a sin(omega t') +
-    c cos(omega t')`` is fitted by linear least squares to the mean-free track; the omega with the
-    smallest residual wins (a periodogram that also works for the few cycles of a short clip).
-    Returns ``(a, c, omega)`` ``(k,)`` each, in centred time ``t' = t - (T - 1) / 2``.
-    """
-    T, k = theta.shape
-    tc = np.arange(T) - (T - 1) / 2.0
-    omega_min = np.pi / max(T - 1, 1) if omega_min is None else omega_min
-    om = np.linspace(omega_min, max(omega_max, omega_min * 1.01), grid)
-    S, C = np.sin(om[:, None] * tc), np.cos(om[:, None] * tc)                   # (G, T)
-    y = theta - theta.mean(0)
-    ss, cc, sc = (S * S).sum(1), (C * C).sum(1), (S * C).sum(1)                 # (G,)
-    sy, cy = S @ y, C @ y                                                       # (G, k)
-    det = np.maximum(ss * cc - sc ** 2, 1e-12)[:, None]
-    a = (cc[:, None] * sy - sc[:, None] * cy) / det
-    c = (ss[:, None] * cy - sc[:, None] * sy) / det
-    explained = a * sy + c * cy                                                 # (G, k)
-    best = explained.argmax(0)
-    cols = np.arange(k)
-    return a[best, cols], c[best, cols], om[best]
-
-
-def _periodic_fit(lin: _Linear, x0: np.ndarray, tc: np.ndarray, k: int, offset: bool):
-    """Eq. 4.19 over ``x = (a, c, omega[, offset])`` by Levenberg-Marquardt (MINPACK) on the
-    compressed residual of :meth:`_Linear.compressed` (exactly the reprojection error)."""
-    from scipy.optimize import least_squares
-    Lt, rhs, const = lin.compressed()                                           # (T, k, k), (T, k)
-    T = Lt.shape[0]
-
-    def theta_of(x):
-        a, c, om = x[:k], x[k:2 * k], x[2 * k:3 * k]
-        ph = om * tc[:, None]
-        th = a * np.sin(ph) + c * np.cos(ph)
-        if offset:
-            th = th + x[3 * k:]
-        return th, ph
-
-    def fun(x):
-        return (np.einsum("tkl,tl->tk", Lt, theta_of(x)[0]) - rhs).ravel()
-
-    def jac(x):
-        a, c = x[:k], x[k:2 * k]
-        _, ph = theta_of(x)
-        sn, cs = np.sin(ph), np.cos(ph)
-        D = np.stack([sn, cs, (a * cs - c * sn) * tc[:, None]] + ([np.ones((T, k))] if offset else []), 1)  # (T, P, k)
-        return (Lt[:, :, None, :] * D[:, None, :, :]).reshape(T * k, -1)
-
-    res = least_squares(fun, x0, jac=jac, method="lm", x_scale="jac", max_nfev=200)
-    return res.x, float(2 * res.cost + const)
-
-
-@single_blas_thread
-def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
-                              basis: _basis.PoseBasis | str | None = None, gamma: float = 0.0, k: int | None = None,
-                              iterations: int = 20,
-                              tol: float = 1e-3, offset: bool = False, init_beta: float = 3.0,
-                              init_iterations: int = 3, omega_max: float = np.pi / 2, verbose: bool = False) -> Reconstruction:
-    """Reconstruct a periodic 3D motion (walk, run) from 2D keypoints: every basis coefficient is
-    one sinusoid ``theta_l(t) = alpha_l sin(omega_l t + phi_l)`` (thesis Sec. 4.1.3, Eqs. 4.18-4.19,
-    Algorithm 1), ``3 k`` unknowns in all.
-
-    Args:
-        keypoints_2d, skeleton, confidence, basis, gamma, k, iterations, tol: as
-            :func:`reconstruct_pca`.
-        offset: also fit a constant per coefficient (``4 k`` unknowns; not in the thesis: lets a
-            person whose mean pose differs from the basis mean be fitted).
-        init_beta, init_iterations: ``beta`` and alternations of the short non-periodic run
-            (:func:`reconstruct_pca`) whose cameras and coefficient tracks initialise the cameras
-            and ``alpha, omega, phi`` (:func:`periodic_init`).
-        omega_max: largest angular frequency searched at initialisation, rad/frame.
-    Returns:
-        :class:`Reconstruction`; diagnostics as :func:`reconstruct_pca` plus ``alpha``, ``omega``
-        (rad/frame), ``phi`` (for frames numbered from 0) and ``offset`` per coefficient.
-    """
-    t_start = time.perf_counter()
-    basis, W, m, mu, spread = _prepare(keypoints_2d, skeleton, confidence, basis, k)
-    _check_basis_args(iterations, tol)
-    if isinstance(init_iterations, bool) or int(init_iterations) != init_iterations or init_iterations < 1:
-        raise InputError(f"init_iterations must be a positive integer, got {init_iterations!r}")
-    T, k = W.shape[0], basis.k
-    if T < 4:
-        raise InputError(f"keypoints_2d: {T} frames; the periodic model needs at least 4")
-    tc = np.arange(T) - (T - 1) / 2.0
-    # initial cameras and alpha, omega, phi: a short non-periodic run (mean-pose start, Sec. 4.1.5),
-    # then one sinusoid fitted to each coefficient track (periodic_init)
-    theta0, K, history, _ = _alternate_np(W, m, basis, _Bones(basis, skeleton, False), init_beta, gamma,
-                                          init_iterations, tol, spread)
-    n_init = len(history)
-    a, c, om = periodic_init(theta0, omega_max=omega_max)
-    x = np.concatenate([a, c, om] + ([theta0.mean(0)] if offset else []))
-    objective: list[float] = []
-    theta = theta0
-
-    def periodic_step(K):
-        nonlocal x, theta
-        x, f = _periodic_fit(_Linear(W, m, K, basis), x, tc, k, offset)
-        objective.append(f)
-        ph = x[2 * k:3 * k] * tc[:, None]
-        theta = x[:k] * np.sin(ph) + x[k:2 * k] * np.cos(ph) + (x[3 * k:] if offset else 0.0)
-        return basis.poses(theta)
-
-    X, K, steps = alternate(W, m, K, periodic_step, gamma=gamma, iterations=iterations, tol=tol, spread=spread,
-                            label="pca-periodic", verbose=verbose)
-    history += steps
-    it = len(objective)
-    a, c, om = x[:k], x[k:2 * k], x[2 * k:3 * k]
-    alpha = np.hypot(a, c)
-    # a sin(w t') + c cos(w t') = alpha sin(w t' + p), p = atan2(c, a); t' = t - t0
-    phi = np.arctan2(c, a) - om * (T - 1) / 2.0
-    # canonical form: omega > 0, phi in (-pi, pi]
-    neg = om < 0
-    om, phi = np.where(neg, -om, om), np.where(neg, np.pi - phi, phi)
-    phi = np.angle(np.exp(1j * phi))
-    t = image_translations(W, m, X, K)
-    diag = {"method": "pca-periodic", "unobserved_joints": unobserved_joints(m, skeleton), "reprojection_px": history, "init_steps": n_init, "objective": objective,
-            "iterations": it,
-            "alpha": alpha.tolist(), "omega": om.tolist(), "phi": phi.tolist(),
-            "offset": (x[3 * k:] if offset else np.zeros(k)).tolist(), "coefficients": theta.tolist(),
-            "runtime_s": time.perf_counter() - t_start,
-            "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
-            "options": {"gamma": gamma, "iterations": iterations, "tol": tol, "offset": offset,
-                        "init_beta": init_beta, "init_iterations": init_iterations,
-                        "omega_max": omega_max, "k": k}}
     return Reconstruction(poses_3d=X, cameras=K * spread, translations=t * spread + mu, skeleton=skeleton,
                           diagnostics=diag)

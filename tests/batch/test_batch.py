@@ -254,7 +254,7 @@ def test_ray_missing_is_a_clear_error(monkeypatch):
 @pytest.mark.skipif(__import__("importlib").util.find_spec("mediapipe") is None, reason="needs the detect extra")
 def test_video_item_beside_keypoint_items(tmp_path):
     import cv2
-    src = cv2.imread(str(Path(__file__).parent / "data" / "astronaut_256.jpg"))
+    src = cv2.imread(str(Path(__file__).parents[1] / "data" / "astronaut_256.jpg"))
     clip = tmp_path / "in" / "clip.mp4"
     clip.parent.mkdir()
     w = cv2.VideoWriter(str(clip), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, (320, 256))

@@ -153,7 +153,7 @@ def test_canonical_heading_skips_zero_length_cmu_hip_joints():
     # CMU's LHipJoint/RHipJoint coincide with the root; the heading must come from LeftHip/RightHip.
     from monocap.methods.pca.basis import canonical_poses
     from monocap.io.bvh import read_bvh
-    mo = read_bvh(Path(__file__).parent / "data" / "cmu_35_01_head.bvh")
+    mo = read_bvh(Path(__file__).parents[2] / "data" / "cmu_35_01_head.bvh")
     P = canonical_poses(mo.poses_3d, mo.skeleton)
     hip = P[:, mo.skeleton.index("LeftHip")] - P[:, mo.skeleton.index("RightHip")]
     assert np.all(hip[:, 0] > 0.15) and np.allclose(hip[:, 2], 0.0, atol=1e-9)

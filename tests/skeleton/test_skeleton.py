@@ -275,7 +275,7 @@ def test_coco17_to_h36m17_hip_is_the_mean_of_the_hips_with_the_lower_confidence(
 
 def _embedded_bvh(include_end_sites=True):
     from monocap.io.bvh import read_bvh
-    return read_bvh(Path(__file__).parent / "data" / "cmu_35_01_head.bvh", include_end_sites=include_end_sites)
+    return read_bvh(Path(__file__).parents[1] / "data" / "cmu_35_01_head.bvh", include_end_sites=include_end_sites)
 
 
 def _embedded_walk():

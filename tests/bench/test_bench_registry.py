@@ -16,7 +16,7 @@ from monocap.bench.check import (cells_from_markdown, checked_cells, compare_cel
 from monocap.bench.report import JobResult, parse_output, render_report, report_cells
 from monocap.bench.table import Table
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
+DOCS = Path(__file__).resolve().parents[2] / "docs"
 
 
 @pytest.mark.parametrize("name", registry.NAMES)

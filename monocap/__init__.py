@@ -18,6 +18,9 @@ from typing import TYPE_CHECKING, Any
 _EXPORTS = {
     "Skeleton": "monocap.skeleton",
     "get_skeleton": "monocap.skeleton",
+    "Observations": "monocap.observations",
+    "reconstruct": "monocap.registry",
+    "load_observations": "monocap.io.npz",
     "reconstruct_kcs": "monocap.methods.kcs",
     "load_monocap_npz": "monocap.io.npz",
     "save_monocap_npz": "monocap.io.npz",
@@ -27,7 +30,9 @@ __all__ = ["__version__", *_EXPORTS]
 
 if TYPE_CHECKING:  # static type checkers and IDEs see the real objects
     __version__: str
-    from monocap.io.npz import load_monocap_npz, save_monocap_npz
+    from monocap.io.npz import load_monocap_npz, load_observations, save_monocap_npz
+    from monocap.observations import Observations
+    from monocap.registry import reconstruct
     from monocap.methods.kcs import reconstruct_kcs
     from monocap.skeleton import Skeleton, get_skeleton
 

@@ -5,17 +5,22 @@ single-frame lifters (:mod:`monocap.lifters`, above :mod:`monocap.repnet` and
 ``(keypoints_2d, skeleton, confidence=None, **options)`` and returns a
 :class:`~monocap.methods.base.Reconstruction`.
 
+:func:`reconstruct` runs one on :class:`~monocap.observations.Observations`.
+
 Importing this module imports no torch: the lifters import it when they are called.
 """
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from .errors import InputError
+from .methods.base import Reconstruction
+from .observations import Observations
 from .lifters import reconstruct_repnet, reconstruct_supervised
 from .methods import METHODS as SEQUENCE_METHODS
 
-__all__ = ["LIFTERS", "METHODS", "SEQUENCE_METHODS", "get_method"]
+__all__ = ["LIFTERS", "METHODS", "SEQUENCE_METHODS", "get_method", "reconstruct"]
 
 #: the learned single-frame lifters (each frame on its own; ``model=`` a lifter file)
 LIFTERS: dict[str, Callable] = {"repnet": reconstruct_repnet, "supervised": reconstruct_supervised}
@@ -29,3 +34,21 @@ def get_method(name: str) -> Callable:
         return METHODS[name]
     except KeyError:
         raise InputError(f"unknown method {name!r}; choose from {', '.join(sorted(METHODS))}") from None
+
+
+def reconstruct(observations: Observations, method: str = "kcs", **options: Any) -> Reconstruction:
+    """3D of ``observations`` with the method called ``method`` and its keyword ``options``
+    (e.g. ``basis="walk"`` for the pca methods; :data:`monocap.methods.OPTIONS` lists them).
+
+    Example:
+        >>> from monocap.data import demo_walk
+        >>> from monocap.simulate import simulate_observations
+        >>> P, sk = demo_walk()
+        >>> rec = reconstruct(simulate_observations(P, sk, seed=0).observations, "pca", basis="walk")
+        >>> rec.poses_3d.shape
+        (90, 17, 3)
+    """
+    if not isinstance(observations, Observations):
+        raise InputError(f"reconstruct: expected monocap.Observations (Observations.from_arrays(keypoints, skeleton)), "
+                         f"got {type(observations).__name__}")
+    return get_method(method)(observations.keypoints_2d, observations.skeleton, observations.confidence, **options)

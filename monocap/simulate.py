@@ -30,6 +30,7 @@ from typing import Sequence
 import numpy as np
 
 from .camera import perspective_project, weak_perspective_project
+from .observations import Observations
 from .skeleton import Skeleton, builtin_defs
 
 __all__ = ["Observation", "camera_path", "corrupt_keypoints", "camera_rotations", "simulate_observations", "arm_joint_names",
@@ -130,6 +131,11 @@ class Observation:
     skeleton: Skeleton
     seed: int
     params: dict = field(default_factory=dict)
+
+    @property
+    def observations(self) -> Observations:
+        """The 2D as :class:`~monocap.observations.Observations` (what a method takes; no ground truth)."""
+        return Observations(self.keypoints_2d, self.confidence, self.skeleton)
 
 
 def arm_joint_names(skeleton: Skeleton | str, side: str = "left") -> tuple[str, str, str]:

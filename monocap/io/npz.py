@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..observations import Observations
 from ..skeleton import (
     Skeleton,
     builtin_mismatch,
@@ -41,7 +42,7 @@ from ..skeleton import (
 )
 from .atomic import atomic_write
 
-__all__ = ["save_monocap_npz", "load_monocap_npz", "STANDARD_KEYS"]
+__all__ = ["save_monocap_npz", "load_monocap_npz", "load_observations", "STANDARD_KEYS"]
 
 #: Keys with a fixed meaning; everything else in a file is an extra array.
 STANDARD_KEYS = ("keypoints_2d", "confidence", "poses_3d", "skeleton", "fps")
@@ -313,3 +314,16 @@ def load_monocap_npz(path: str | os.PathLike) -> dict[str, Any]:
         if key not in STANDARD_KEYS:
             out[key] = value
     return out
+
+
+def load_observations(path: str | os.PathLike) -> Observations:
+    """The 2D keypoints of a monocap ``.npz`` as :class:`~monocap.observations.Observations`
+    (``keypoints_2d``, ``confidence``, ``skeleton``, ``fps``).
+
+    Raises:
+        InputError: not a valid monocap file, or one without ``keypoints_2d``.
+    """
+    d = load_monocap_npz(path)
+    if d["keypoints_2d"] is None:
+        raise InputError(f"{path}: no 'keypoints_2d' (2D keypoints) in this monocap file")
+    return Observations(d["keypoints_2d"], d["confidence"], d["skeleton"], d["fps"])

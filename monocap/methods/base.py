@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InputError
+from ..observations import Observations, validate_keypoints
 from ..skeleton import Skeleton
 
 __all__ = ["Reconstruction", "check_observations", "InputError", "single_blas_thread", "single_thread_environment",
@@ -96,37 +97,26 @@ class Reconstruction:
         return weak_perspective_project(self.poses_3d, self.cameras, self.translations)
 
 
-def check_observations(keypoints_2d: ArrayLike, skeleton: Skeleton, confidence: ArrayLike | None = None, *,
+def check_observations(keypoints_2d: ArrayLike | Observations, skeleton: Skeleton,
+                       confidence: ArrayLike | None = None, *,
                        min_frames: int = 2, name: str = "keypoints_2d",
                        allow_unobserved: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Validate ``(T, J, 2)`` keypoints and ``(T, J)`` confidence against ``skeleton``.
+    """Validate ``(T, J, 2)`` keypoints and ``(T, J)`` confidence against ``skeleton`` (or take
+    both from :class:`~monocap.observations.Observations`; :func:`~monocap.observations.validate_keypoints`).
 
     Non-finite coordinates are an error unless their confidence is 0 (then they are treated as
     missing and zeroed).  A joint missing in every frame is an error unless ``allow_unobserved``
     (methods that take the joint from a prior, e.g. a network's output, can do without it).  Returns float64 ``(W, mask)`` with ``mask`` in [0, 1].
     """
-    W = np.asarray(keypoints_2d, dtype=np.float64)
-    J = skeleton.num_joints
-    if W.ndim != 3 or W.shape[-1] != 2:
-        raise InputError(f"{name}: expected shape (frames, joints, 2), got {W.shape}")
-    if W.shape[1] != J:
-        raise InputError(f"{name}: {W.shape[1]} joints per frame, but skeleton {skeleton.name!r} has {J} "
-                         f"({', '.join(skeleton.joints)}); pick the matching --skeleton or convert the keypoints")
+    if isinstance(keypoints_2d, Observations):
+        obs = keypoints_2d
+        if obs.skeleton.joints != skeleton.joints:
+            raise InputError(f"{name}: the observations are on skeleton {obs.skeleton.name!r}, the method was "
+                             f"given {skeleton.name!r}; convert them first (Observations.converted)")
+        keypoints_2d, confidence = obs.keypoints_2d, obs.confidence
+    W, m = validate_keypoints(keypoints_2d, skeleton, confidence, name=name)
     if W.shape[0] < min_frames:
         raise InputError(f"{name}: {W.shape[0]} frame(s); this method needs at least {min_frames}")
-    if confidence is None:
-        m = np.ones(W.shape[:2])
-    else:
-        m = np.asarray(confidence, dtype=np.float64)
-        if m.shape != W.shape[:2]:
-            raise InputError(f"confidence: expected shape {W.shape[:2]} to match {name}, got {m.shape}")
-        if not np.isfinite(m).all() or (m < 0).any() or (m > 1).any():
-            raise InputError("confidence: values must be finite and in [0, 1] (0 = missing joint)")
-    bad = ~np.isfinite(W).all(-1) & (m > 0)
-    if bad.any():
-        t, j = np.argwhere(bad)[0]
-        raise InputError(f"{name}: {int(bad.sum())} non-finite coordinate(s) (first: frame {t}, joint {j} "
-                         f"{skeleton.joints[j]!r}); set their confidence to 0 to mark them missing")
     W = np.where(m[..., None] > 0, W, 0.0)
     W = np.nan_to_num(W)
     never = np.flatnonzero((m > 0).sum(0) == 0)

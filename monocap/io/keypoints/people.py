@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...observations import Observations
+
 __all__ = ["Keypoints2D", "People2D"]
 
 
@@ -39,6 +41,11 @@ class Keypoints2D:
     @property
     def num_frames(self) -> int:
         return int(self.keypoints_2d.shape[0])
+
+    def observations(self) -> Observations:
+        """These keypoints as :class:`~monocap.observations.Observations` (a Skeleton object; a
+        missing joint NaN with confidence 0, the one convention)."""
+        return Observations.from_arrays(self.keypoints_2d, self.skeleton, self.confidence, self.fps)
 
 
 def _select_people(candidates: list[list[tuple[np.ndarray, np.ndarray]]]) -> tuple[np.ndarray, np.ndarray, dict]:

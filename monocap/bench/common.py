@@ -22,7 +22,7 @@ from .table import Table
 __all__ = ["Sequence3D", "cmu_walk35", "cmu_jump_13_11", "h36m_test_sequences", "parallel_map", "print_table",
            "print_runtime", "group_mean", "machine_line", "require_data", "command_line", "print_preamble",
            "add_photo_option", "read_photo", "DEFAULT_PHOTO",
-           "pick", "subject_walks"]
+           "pick", "parse_with_conditions", "subject_walks"]
 
 
 @dataclass
@@ -210,3 +210,11 @@ def pick(ap, spec: str | None, known, what: str, *, exact: bool = True) -> list[
     if not out:
         ap.error(f"--{what} {spec!r} matches no row; rows: {'; '.join(known)}")
     return out
+
+
+def parse_with_conditions(build_parser, argv: list[str] | None, conditions) -> tuple:
+    """``(parser, args, conditions)`` of a benchmark whose ``--conditions`` pick from ``conditions``
+    (:func:`pick`): the start every condition-sweeping benchmark shares."""
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    return ap, args, pick(ap, args.conditions, conditions, "condition")

@@ -29,8 +29,8 @@ from ..methods import reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_
 from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from ..simulate import corrupt_keypoints, simulate_observations
 from ..skeleton import get_skeleton
-from .common import (cmu_jump_13_11, cmu_walk35, command_line, group_mean, h36m_test_sequences, parallel_map, pick,
-                     print_preamble, print_runtime, print_table)
+from .common import (cmu_jump_13_11, cmu_walk35, command_line, group_mean, h36m_test_sequences, parallel_map,
+                     parse_with_conditions, pick, print_preamble, print_runtime, print_table)
 from .thesis import TABLE_4_2
 
 #: Thesis Table 4.2 (3D error = PA-MPJPE, mm): KCS, 4.1 and the prior-free baselines [2] (Akhter
@@ -99,9 +99,7 @@ def run(argv: list[str] | None = None) -> int:
     if "--unseen" in (argv if argv is not None else sys.argv[3:]):
         from .unseen import run_with_rows       # leave-one-subject-out, with this benchmark's rows
         return run_with_rows(argv, "KCS,baseline")
-    ap = build_parser()
-    args = ap.parse_args(argv)
-    conds = pick(ap, args.conditions, CONDITIONS, "condition")
+    ap, args, conds = parse_with_conditions(build_parser, argv, CONDITIONS)
     methods = pick(ap, args.methods, METHODS, "methods", exact=False)
     cmd = command_line("kcs", argv)
     if args.h36m_sh:

@@ -46,8 +46,8 @@ from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconst
 from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from ..simulate import simulate_observations
 from ..skeleton import convert, get_skeleton
-from .common import (cmu_jump_13_11, cmu_walk35, command_line, group_mean, parallel_map, pick, print_preamble,
-                     print_runtime, print_table, require_data, subject_walks)
+from .common import (cmu_jump_13_11, cmu_walk35, command_line, group_mean, parallel_map, parse_with_conditions,
+                     print_preamble, print_runtime, print_table, require_data, subject_walks)
 from .thesis import TABLE_4_1, TABLE_4_1_NRSFM, TABLE_4_2
 
 COLUMNS = ["walk35", "jump"]
@@ -337,9 +337,7 @@ def run(argv: list[str] | None = None) -> int:
     if "--unseen" in (argv if argv is not None else sys.argv[3:]):
         from .unseen import run_with_rows       # leave-one-subject-out, with this benchmark's rows
         return run_with_rows(argv, "4.1,baseline")
-    ap = build_parser()
-    args = ap.parse_args(argv)
-    conds = pick(ap, args.conditions, CONDITIONS, "condition")
+    ap, args, conds = parse_with_conditions(build_parser, argv, CONDITIONS)
     cmd = command_line("pca", argv)
     sk = get_skeleton("h36m17")
     walks = cmu_walk35()

@@ -39,7 +39,7 @@ from ..methods import (reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean
 from ..refine import fit_person
 from ..simulate import simulate_observations
 from ..skeleton import get_skeleton
-from .common import command_line, parallel_map, pick, print_preamble, print_table, subject_walks
+from .common import command_line, parallel_map, parse_with_conditions, pick, print_preamble, print_table, subject_walks
 from .thesis import TABLE_4_2
 
 #: Thesis Table 4.2, walk35 (in-subject: bases from subject 35's other walks).
@@ -126,9 +126,7 @@ def build_parser() -> OneLineParser:
 
 
 def run(argv: list[str] | None = None) -> int:
-    ap = build_parser()
-    args = ap.parse_args(argv)
-    conds = pick(ap, args.conditions, CONDITIONS, "condition")
+    ap, args, conds = parse_with_conditions(build_parser, argv, CONDITIONS)
     rows = pick(ap, args.rows, ROWS, "rows", exact=False)
     paths, nwalk = args.paths, args.walks
     if args.quick:

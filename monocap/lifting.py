@@ -15,7 +15,7 @@ from .export import interpolate_frames
 from .io.keypoints import Keypoints2D
 from .methods.base import Reconstruction
 from .registry import LIFTERS as _REGISTRY_LIFTERS
-from .skeleton import convert, get_skeleton
+from .skeleton import get_skeleton
 
 __all__ = ["LiftResult", "lift_keypoints", "PIPELINE_METHODS", "LIFTERS", "PERSON_FIT_METHODS", "AUTO_LIFTER"]
 
@@ -83,13 +83,11 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     """
     from .registry import METHODS, get_method
     sk = get_skeleton("h36m17")
-    if kp.skeleton == "h36m17":
-        W, m = np.asarray(kp.keypoints_2d, float), np.asarray(kp.confidence, float)
-    else:
-        try:
-            W, m = convert(kp.keypoints_2d, kp.skeleton, "h36m17", kp.confidence)
-        except KeyError as e:
-            raise InputError(f"{kp.source}: keypoints on {kp.skeleton!r} cannot be lifted: {e.args[0]}") from None
+    try:
+        obs = kp.observations().converted(sk)
+    except InputError as e:
+        raise InputError(f"{kp.source}: keypoints on {kp.skeleton!r} cannot be lifted: {e}") from None
+    W, m = np.nan_to_num(obs.keypoints_2d), np.array(obs.confidence)     # missing joints at 0, as the methods take them
     T = len(W)
     status = ["ok"] * T
     for t, why in kp.failed.items():

@@ -168,7 +168,9 @@ def test_real_sigint_in_a_subprocess(workdir):
     time.sleep(4.0)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    # 130 from main(); once in ~20 CI runs (never reproduced by hand) the child printed the line and
+    # then died of the signal itself (-2), which a shell also reports as 130: both are a clean Ctrl-C
+    assert proc.returncode in (130, -signal.SIGINT), err
     assert err.strip().splitlines() == ["monocap: interrupted"], err
     assert snapshot(workdir) == before
 

@@ -159,15 +159,8 @@ def test_lift_folder_with_bad_frames_keeps_going(tmp_path):
 
 
 @needs_detect
-def test_lift_short_clip_end_to_end(tmp_path):
-    src = cv2.imread(str(FIXTURE))
-    clip = tmp_path / "clip.mp4"
-    w = cv2.VideoWriter(str(clip), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, (320, 256))
-    for t in range(8):
-        canvas = np.full((256, 320, 3), 200, np.uint8)
-        canvas[:, 8 * t:8 * t + 256] = src
-        w.write(canvas)
-    w.release()
+def test_lift_short_clip_end_to_end(tmp_path, moving_clip):
+    clip = moving_clip(tmp_path / "clip.mp4", 8)
     assert main(["lift", str(clip), "-o", str(tmp_path / "out"), "-q"]) == 0
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     assert rep["kind"] == "video" and rep["frames"] == 8 and rep["lifted"] == 8 and rep["fps"] == 10.0

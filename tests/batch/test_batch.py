@@ -3,38 +3,26 @@ workers, and the same numbers as ``monocap lift``.  Keypoint-file items (no dete
 from __future__ import annotations
 
 import json
-import os
-import signal
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from batch_items import die_always, die_first_time, keypoints_file, ledger  # noqa: E402
 from monocap.batch_cli import make_engine  # noqa: E402
 from monocap.batch import (LEDGER_NAME, Ledger, LocalEngine, assign_stems, discover_items, is_complete,
-                           process_item, run_batch)
+                           run_batch)
 from monocap.batch.folders import clean_leftovers
 from monocap.cli import main
-from monocap.data import demo_walk
 from monocap.errors import InputError
-from monocap.io.npz import load_monocap_npz, save_monocap_npz
-from monocap.simulate import simulate_observations
+from monocap.io.npz import load_monocap_npz
 
 KCS = ["--method", "kcs", "--render", "none", "--workers", "2", "-q"]
 
 
-def _keypoints(path: Path, seed: int = 0, frames: int = 30, person: bool = True) -> Path:
-    P, sk = demo_walk()
-    obs = simulate_observations(P[:frames], sk, seed=seed)
-    conf = obs.confidence if person else np.zeros_like(obs.confidence)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    save_monocap_npz(path, keypoints_2d=obs.keypoints_2d, confidence=conf, skeleton=sk, fps=30)
-    return path
 
 
-def _ledger(out: Path) -> list[dict]:
-    return [json.loads(line) for line in (out / LEDGER_NAME).read_text().splitlines()]
 
 
 def _options(**kw) -> dict:
@@ -46,7 +34,7 @@ def _options(**kw) -> dict:
 
 def test_discover_items_folders_lists_and_exclusions(tmp_path):
     d = tmp_path / "data"
-    _keypoints(d / "a.npz")
+    keypoints_file(d / "a.npz")
     (d / "b.json").write_text("{}")
     (d / "clip.mp4").write_bytes(b"")
     (d / "notes.txt").write_text("not an item")
@@ -58,7 +46,7 @@ def test_discover_items_folders_lists_and_exclusions(tmp_path):
     (d / ".hidden").mkdir()
     (d / ".hidden" / "c.npz").write_bytes(b"")
     out = d / "out"
-    _keypoints(out / "a" / "a.npz")          # outputs of an earlier run inside the input folder
+    keypoints_file(out / "a" / "a.npz")          # outputs of an earlier run inside the input folder
     got = discover_items([str(d)], out)
     assert [p.relative_to(d).as_posix() for p in got] == ["a.npz", "b.json", "clip.mp4", "frames", "openpose"]
     # @list.txt: one path per line relative to the list, comments and blank lines ignored, each item once
@@ -92,14 +80,14 @@ def test_assign_stems_unique_stable_and_reserved(tmp_path):
 
 
 def test_batch_ledger_rerun_skip_retry_force(tmp_path):
-    good = [_keypoints(tmp_path / "in" / f"walk{k}.npz", seed=k) for k in range(3)]
+    good = [keypoints_file(tmp_path / "in" / f"walk{k}.npz", seed=k) for k in range(3)]
     bad = tmp_path / "in" / "corrupt.npz"
     bad.write_bytes(b"this is not a zip archive")
-    nobody = _keypoints(tmp_path / "in" / "nobody.npz", person=False)
+    nobody = keypoints_file(tmp_path / "in" / "nobody.npz", person=False)
     out = tmp_path / "out"
     assert main(["batch", str(tmp_path / "in"), "-o", str(out), *KCS]) == 1
-    recs = {Path(r["input"]).name: r for r in _ledger(out)}
-    assert len(_ledger(out)) == 5 and set(recs) == {p.name for p in [*good, bad, nobody]}
+    recs = {Path(r["input"]).name: r for r in ledger(out)}
+    assert len(ledger(out)) == 5 and set(recs) == {p.name for p in [*good, bad, nobody]}
     for p in good:
         r = recs[p.name]
         assert r["status"] == "ok" and r["error"] is None and r["frames"] == 30 and r["lifted"] == 30
@@ -115,27 +103,27 @@ def test_batch_ledger_rerun_skip_retry_force(tmp_path):
     # rerun: the done items are skipped, the failed ones tried again (and fail again)
     mtime = (out / "walk0" / "walk0.npz").stat().st_mtime_ns
     assert main(["batch", str(tmp_path / "in"), "-o", str(out), *KCS]) == 1
-    second = _ledger(out)[5:]
+    second = ledger(out)[5:]
     assert sorted(r["status"] for r in second) == ["failed", "failed", "skipped", "skipped", "skipped"]
     assert (out / "walk0" / "walk0.npz").stat().st_mtime_ns == mtime
     skipped = next(r for r in second if r["status"] == "skipped")
     assert skipped["outputs"] == recs[Path(skipped["input"]).name]["outputs"]
 
     # the corrupt file repaired and the empty one left out (@list): exit 0, only the repaired item runs
-    _keypoints(bad, seed=7)
+    keypoints_file(bad, seed=7)
     lst = tmp_path / "list.txt"
     lst.write_text("\n".join(f"in/{p.name}" for p in [*good, bad]) + "\n")
     assert main(["batch", f"@{lst}", "-o", str(out), *KCS]) == 0
-    third = {Path(r["input"]).name: r["status"] for r in _ledger(out)[10:]}
+    third = {Path(r["input"]).name: r["status"] for r in ledger(out)[10:]}
     assert third == {"walk0.npz": "skipped", "walk1.npz": "skipped", "walk2.npz": "skipped", "corrupt.npz": "ok"}
 
     # a missing output makes its item run again; other options do too; --force redoes all
     (out / "walk1" / "walk1.csv").unlink()
     assert main(["batch", f"@{lst}", "-o", str(out), *KCS]) == 0
-    fourth = {Path(r["input"]).name: r["status"] for r in _ledger(out)[14:]}
+    fourth = {Path(r["input"]).name: r["status"] for r in ledger(out)[14:]}
     assert fourth["walk1.npz"] == "ok" and fourth["walk0.npz"] == "skipped"
     assert main(["batch", f"@{lst}", "-o", str(out), *KCS, "--force"]) == 0
-    assert [r["status"] for r in _ledger(out)[18:]] == ["ok"] * 4
+    assert [r["status"] for r in ledger(out)[18:]] == ["ok"] * 4
     assert (out / "walk0" / "walk0.npz").stat().st_mtime_ns != mtime
 
 
@@ -147,7 +135,7 @@ def _rc(argv) -> int:
 
 
 def test_batch_bad_arguments_exit_2(tmp_path, capsys):
-    kp = _keypoints(tmp_path / "a.npz")
+    kp = keypoints_file(tmp_path / "a.npz")
     out = tmp_path / "out"
     main = _rc
     assert main(["batch", str(tmp_path / "missing.npz"), "-o", str(out), "-q"]) == 2
@@ -193,7 +181,7 @@ def test_one_item_gives_the_numbers_of_monocap_lift(tmp_path):
     every batch worker runs, the same numbers."""
     import torch
     from threadpoolctl import threadpool_limits
-    kp = _keypoints(tmp_path / "walk.npz", frames=20)
+    kp = keypoints_file(tmp_path / "walk.npz", frames=20)
     assert main(["batch", str(kp), "-o", str(tmp_path / "b"), "-q", "--workers", "1"]) == 0
     n = torch.get_num_threads()
     try:
@@ -211,26 +199,15 @@ def test_one_item_gives_the_numbers_of_monocap_lift(tmp_path):
     assert rep["outputs"]["npz"] == str(tmp_path / "b" / "walk" / "walk.npz")     # not the temporary folder
 
 
-def _die_first_time(item: dict, job: dict) -> dict:
-    """Kills its own worker process (SIGKILL) the first time it sees a 'victim' item."""
-    marker = Path(item["input"]).with_suffix(".died")
-    if "victim" in item["input"] and not marker.exists():
-        marker.write_text(str(os.getpid()))
-        os.kill(os.getpid(), signal.SIGKILL)
-    return process_item(item, job)
 
 
-def _die_always(item: dict, job: dict) -> dict:
-    if "poison" in item["input"]:
-        os.kill(os.getpid(), signal.SIGKILL)
-    return process_item(item, job)
 
 
 def test_local_worker_killed_mid_item_is_retried(tmp_path):
-    inputs = [_keypoints(tmp_path / "in" / n, seed=k) for k, n in enumerate(["a.npz", "victim.npz", "c.npz"])]
+    inputs = [keypoints_file(tmp_path / "in" / n, seed=k) for k, n in enumerate(["a.npz", "victim.npz", "c.npz"])]
     out = tmp_path / "out"
     s = run_batch([str(p) for p in inputs], out, _options(), engine=LocalEngine(2, max_retries=1),
-                  progress=False, fn=_die_first_time)
+                  progress=False, fn=die_first_time)
     recs = {Path(r["input"]).name: r for r in s.records}
     assert [recs[n]["status"] for n in ("a.npz", "victim.npz", "c.npz")] == ["ok"] * 3
     assert recs["victim.npz"]["attempts"] == 2
@@ -238,7 +215,7 @@ def test_local_worker_killed_mid_item_is_retried(tmp_path):
     # an item that kills every worker it meets fails alone after 1 + max_retries attempts
     (tmp_path / "in" / "poison.npz").write_bytes(inputs[0].read_bytes())
     s = run_batch([str(tmp_path / "in" / "poison.npz"), str(inputs[0])], tmp_path / "out2", _options(),
-                  engine=LocalEngine(1, max_retries=1), progress=False, fn=_die_always)
+                  engine=LocalEngine(1, max_retries=1), progress=False, fn=die_always)
     recs = {Path(r["input"]).name: r for r in s.records}
     assert recs["a.npz"]["status"] == "ok"
     assert recs["poison.npz"]["status"] == "failed" and recs["poison.npz"]["attempts"] == 2
@@ -252,20 +229,11 @@ def test_ray_missing_is_a_clear_error(monkeypatch):
 
 
 @pytest.mark.skipif(__import__("importlib").util.find_spec("mediapipe") is None, reason="needs the detect extra")
-def test_video_item_beside_keypoint_items(tmp_path):
-    import cv2
-    src = cv2.imread(str(Path(__file__).parents[1] / "data" / "astronaut_256.jpg"))
-    clip = tmp_path / "in" / "clip.mp4"
-    clip.parent.mkdir()
-    w = cv2.VideoWriter(str(clip), cv2.VideoWriter_fourcc(*"mp4v"), 10.0, (320, 256))
-    for t in range(6):
-        canvas = np.full((256, 320, 3), 200, np.uint8)
-        canvas[:, 8 * t:8 * t + 256] = src
-        w.write(canvas)
-    w.release()
-    _keypoints(tmp_path / "in" / "walk.npz")
+def test_video_item_beside_keypoint_items(tmp_path, moving_clip):
+    moving_clip(tmp_path / "in" / "clip.mp4", 6)
+    keypoints_file(tmp_path / "in" / "walk.npz")
     out = tmp_path / "out"
     assert main(["batch", str(tmp_path / "in"), "-o", str(out), "--render", "none", "--workers", "2", "-q"]) == 0
-    recs = {Path(r["input"]).name: r for r in _ledger(out)}
+    recs = {Path(r["input"]).name: r for r in ledger(out)}
     assert recs["clip.mp4"]["status"] == "ok" and recs["clip.mp4"]["frames"] == 6 and recs["clip.mp4"]["lifted"] == 6
     assert (out / "clip" / "clip_2d.npz").is_file() and recs["walk.npz"]["status"] == "ok"

@@ -89,6 +89,7 @@ def chain_forward(parents: Sequence[int] | np.ndarray, offsets: ArrayLike, root:
         if not given:
             G[:, j] = G[:, p] @ rot[:, j]
         R = G[:, j] if own_frame else G[:, p]
+        # (matmul for one offset, einsum for per-frame ones: each the readers' old arithmetic, bit for bit)
         step = R @ offsets[j] if offsets.ndim == 2 else np.einsum("tab,tb->ta", R, offsets[:, j])
         P[:, j] = P[:, p] + step
     return P, G

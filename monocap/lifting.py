@@ -92,7 +92,7 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
     status = ["ok"] * T
     for t, why in kp.failed.items():
         status[t] = why
-    good = np.array([(m[t] > 0).sum() >= 2 and status[t] == "ok" for t in range(T)])
+    good = ((m > 0).sum(1) >= 2) & (np.array(status) == "ok")
     for t in np.flatnonzero(~good).tolist():
         if status[t] == "ok":
             status[t] = "fewer than 2 visible joints"

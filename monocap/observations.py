@@ -100,9 +100,8 @@ class Observations:
         a joint is missing where it is 0 (a non-finite coordinate with confidence > 0 is an error)."""
         sk = get_skeleton(skeleton) if isinstance(skeleton, str) else skeleton
         W = np.asarray(keypoints_2d, dtype=np.float64)
-        if confidence is None:
-            validate_keypoints(np.nan_to_num(W), sk)            # the shape errors, before reading the shape
-            confidence = np.isfinite(W).all(-1).astype(np.float64)
+        if confidence is None:          # (a W of the wrong shape is refused by the constructor)
+            confidence = np.isfinite(W).all(-1).astype(np.float64) if W.ndim else np.ones(0)
         return cls(W, np.asarray(confidence), sk, None if fps is None else float(fps))
 
     @property

@@ -113,8 +113,9 @@ def check_observations(keypoints_2d: ArrayLike | Observations, skeleton: Skeleto
         if obs.skeleton.joints != skeleton.joints:
             raise InputError(f"{name}: the observations are on skeleton {obs.skeleton.name!r}, the method was "
                              f"given {skeleton.name!r}; convert them first (Observations.converted)")
-        keypoints_2d, confidence = obs.keypoints_2d, obs.confidence
-    W, m = validate_keypoints(keypoints_2d, skeleton, confidence, name=name)
+        W, m = np.array(obs.keypoints_2d), np.array(obs.confidence)          # checked when they were made
+    else:
+        W, m = validate_keypoints(keypoints_2d, skeleton, confidence, name=name)
     if W.shape[0] < min_frames:
         raise InputError(f"{name}: {W.shape[0]} frame(s); this method needs at least {min_frames}")
     W = np.where(m[..., None] > 0, W, 0.0)

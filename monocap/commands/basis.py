@@ -7,8 +7,6 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ..cliargs import check_output, count, number, positive
 from ..errors import InputError
 
@@ -44,33 +42,6 @@ def add_parser(sub) -> None:
                    "the thesis uses one of all motions)")
 
 
-def _load_training_poses(path: Path, skeleton, fps: float) -> np.ndarray:
-    """3D poses ``(T, J, 3)`` on ``skeleton`` from a BVH file or a monocap npz with poses_3d."""
-    from ..io.npz import load_monocap_npz
-    from ..skeleton import convert
-    suffix = path.suffix.lower()
-    if suffix == ".bvh":
-        from ..io.bvh import read_bvh
-        mo = read_bvh(path)
-        if fps and mo.fps != fps:
-            mo = mo.resample(fps)
-        return mo.convert(skeleton.name).poses_3d
-    if suffix == ".npz":
-        d = load_monocap_npz(path)
-        if d["poses_3d"] is None:
-            raise InputError(f"{path}: no 'poses_3d' to learn a basis from")
-        src = d["skeleton"]
-        if src.joints == skeleton.joints:
-            return d["poses_3d"]
-        try:
-            return convert(d["poses_3d"], src.name, skeleton.name)[0]
-        except KeyError as e:
-            raise InputError(f"{path}: skeleton {src.name!r} cannot be converted to {skeleton.name!r}: "
-                             f"{e.args[0]}") from None
-    raise InputError(f"{path}: unsupported training file (use .bvh or a monocap .npz with poses_3d; "
-                     f"ASF/AMC: convert to a monocap npz first)")
-
-
 def run(args) -> int:
     """``monocap basis fit``."""
     from ..methods.pca.basis import fit_basis, save_basis
@@ -81,7 +52,8 @@ def run(args) -> int:
     files = [Path(f) for f in args.files]
     if any(out.resolve() == f.resolve() for f in files):
         raise InputError(f"output {str(out)!r} is one of the inputs; choose another name")
-    seqs = [_load_training_poses(f, skel, args.fps) for f in files]
+    from ..io.poses3d import read_poses_3d
+    seqs = [read_poses_3d(f, skel, args.fps) for f in files]
     b = fit_basis(seqs, skel, args.k, align=not args.no_align, sources=[f.name for f in files])
     save_basis(b, out)
     n = sum(len(s) for s in seqs)

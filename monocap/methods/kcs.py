@@ -10,13 +10,15 @@ Algorithm 2 alternates
    deformations, by proximal gradient (FISTA) whose proximal map is the singular value
    thresholding of Eq. 4.48-4.49 (Cai et al. 2010, thesis ref. [12]).  ``dB-hat`` has one row per
    frame and the ``3 b`` bone coordinates as columns.  ``lam`` grows with the 2D noise, which is
-   estimated from the data (:func:`estimate_noise_px`).  Extra rigid links of the skeleton
-   (Sec. 4.2.6.3) add a soft length-constancy term here.
+   estimated from the data (:func:`estimate_noise_px`), and so does a temporal second-difference
+   penalty on ``dB-hat`` (``noise_smooth``; negligible on clean input).  Extra rigid links of the
+   skeleton (Sec. 4.2.6.3) add a soft length-constancy term here.
 2. **bone step** (Prop. 1, the constraint that the nuclear norm relaxes): ``diag(Psi)``
    (Eq. 4.37) is held (softly) constant over time.  Each bone keeps its image-plane part and gets
    the depth that restores its sequence length; the depth's sign is chosen per bone by a
    Viterbi pass that makes the depth trajectory smooth (a bone crosses the image plane rather
-   than bouncing off it), anchored on the current estimate.
+   than bouncing off it), anchored on the current estimate.  The observed image-plane lengths
+   that bound the sequence length from below are first corrected for the estimated noise.
 3. **camera step** (Eq. 4.50-4.53): per frame, the weak-perspective camera that best explains the
    2D given the current pose (:func:`monocap.camera.estimate_weak_perspective`).
 
@@ -65,7 +67,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
                     initial_pose: np.ndarray | None = None, lam: float = 0.05, noise_lam: float = 20.0,
                     iterations: int = 10, svt_iterations: int = 20, bone_step: bool = True,
                     length_slack: float = 0.2, sign_prior: float = 0.01, camera_regime: str = "auto",
-                    extra_weight: float = 0.2, gamma: float = 0.0, tol: float = 1e-4,
+                    extra_weight: float = 0.2, gamma: float = 0.0, noise_smooth: float = 2000.0, tol: float = 1e-4,
                     verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints with the KCS method (Algorithm 2).
 
@@ -95,6 +97,9 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         extra_weight: weight of the length constancy of the skeleton's ``extra_bones`` (rigid
             links outside the tree, Sec. 4.2.6.3; their length need not be known).
         gamma: camera flip regulariser (Eq. 4.12), 0 = off.
+        noise_smooth: shape step, weight of a temporal second-difference penalty on the bone
+            deformations per unit of ``(estimated noise / 2D spread)^2``, so it is negligible on
+            clean input (noise ~0.1 px) and about 1 (the data term's scale) at 5 % noise; 0 = off.
         tol: stop when the relative change of the reprojection error is below this.
     Returns:
         :class:`Reconstruction` with root-relative poses in the units of ``X_0`` (metres for the
@@ -150,6 +155,9 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             le2 = np.median(((X[:, ea] - X[:, eb]) ** 2).sum(-1), axis=0)          # (e,)
             w_extra = extra_weight * float(np.median(camera_scale(K))) ** 2 / max(float(le2.mean()), 1e-12)
             L += 8.0 * w_extra * float(le2.max()) * np.linalg.norm(Dm, 2) ** 2
+        # temporal smoothness of the bone deformations, grown with the estimated 2D noise
+        w_s = noise_smooth * (noise_px / spread) ** 2 * float(np.median(camera_scale(K))) ** 2
+        L += 16.0 * w_s                 # ||D2^T D2||_2 <= 16
         for _ in range(svt_iterations):
             Xy = X0 + DT @ Y.reshape(T, -1, 3)
             r = (weak_perspective_project(Xy, K, tr) - Wn) * m[..., None]        # (T, J, 2)
@@ -162,6 +170,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
                 np.add.at(gX, (slice(None), ea), gd)        # type: ignore[arg-type]
                 np.add.at(gX, (slice(None), eb), -gd)       # type: ignore[arg-type]
             gB = (Dm @ gX).reshape(T, -1)
+            if w_s > 0 and T >= 3:
+                gB = gB + w_s * _second_difference_gradient(Y)
             dB_new, rank = svt(Y - gB / L, lam_used / L)
             a_new = (1 + np.sqrt(1 + 4 * a * a)) / 2
             Y = dB_new + ((a - 1) / a_new) * (dB_new - dB_prev)
@@ -182,7 +192,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             sigma_len = noise_px / spread / float(np.median(s_t))      # 2D noise in the units of X0
             # trust the raw 2D less than the shape step's (denoised) estimate as the noise grows
             obs_weight = 1.0 / (1.0 + (sigma_len / 0.01) ** 2)
-            X = _bone_step(X, K, s_t, skeleton, both, Wn, slack, sign_prior, obs_weight)
+            X = _bone_step(X, K, s_t, skeleton, both, Wn, slack, sign_prior, obs_weight, sigma_len)
         history.append(reprojection_rms(Wn, m, X, K, tr) * spread)
 
         # ---- camera step (Eq. 4.50-4.53)
@@ -201,7 +211,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             "options": {"lam": lam, "noise_lam": noise_lam, "iterations": iterations,
                         "svt_iterations": svt_iterations, "bone_step": bone_step, "length_slack": length_slack,
                         "sign_prior": sign_prior, "camera_regime": camera_regime, "extra_weight": extra_weight,
-                        "gamma": gamma}}
+                        "gamma": gamma, "noise_smooth": noise_smooth}}
     return Reconstruction(poses_3d=X, cameras=K_px, translations=t_px, skeleton=skeleton, diagnostics=diag)
 
 
@@ -222,6 +232,16 @@ def _gauss_smooth(x: np.ndarray, sigma: float) -> np.ndarray:
         return x
     from scipy.ndimage import gaussian_filter1d
     return gaussian_filter1d(x, sigma, axis=0, mode="nearest")
+
+
+def _second_difference_gradient(Y: np.ndarray) -> np.ndarray:
+    """Gradient of ``1/2 sum_t ||Y_{t+1} - 2 Y_t + Y_{t-1}||^2`` over frames (axis 0), ``T >= 3``."""
+    d2 = Y[2:] - 2 * Y[1:-1] + Y[:-2]
+    g = np.zeros_like(Y)
+    g[:-2] += d2
+    g[1:-1] -= 2 * d2
+    g[2:] += d2
+    return g
 
 
 def _smooth_signs(a: np.ndarray, zref: np.ndarray, prior: float) -> np.ndarray:
@@ -256,7 +276,8 @@ def _smooth_signs(a: np.ndarray, zref: np.ndarray, prior: float) -> np.ndarray:
     return sg[idx]
 
 
-def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: float, obs_weight: float):
+def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: float, obs_weight: float,
+               sigma_len: float = 0.0):
     """Move every tree bone along its camera's viewing axis towards its sequence length (Prop. 1).
 
     In each frame's camera frame (rows r1, r2, r3 = r1 x r2; ``X`` in world units, ``s`` the
@@ -266,7 +287,8 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     ``(sqrt(|b_xy|^2 + z^2) - l)^2 + slack (z - z_cur)^2`` (a few vectorised Gauss-Newton steps from
     ``sign * sqrt(l^2 - |b_xy|^2)``, the sign from :func:`_smooth_signs`).  The sequence length
     ``l`` is the median current 3D length, raised to the 90th percentile of the observed
-    image-plane lengths (a projection only shortens a bone).
+    image-plane lengths (a projection only shortens a bone), each corrected for the noise
+    ``sigma_len`` (2D noise in the units of ``X``): ``sqrt(|b_xy|^2 - 4 sigma_len^2)``.
     """
     R = camera_rotation(K)                               # (T, 3, 3)
     Xc = X @ np.swapaxes(R, 1, 2)                        # camera-frame poses
@@ -279,7 +301,8 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     lxy2 = (bxy ** 2).sum(-1)
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)          # a bone never seen: no percentile (NaN)
-        q90 = np.nanpercentile(np.where(both, np.sqrt(lxy2), np.nan), 90, axis=0)
+        # noise lengthens a projected bone: E|b + n|^2 = |b|^2 + 4 sigma^2 (two joints, two coordinates)
+        q90 = np.nanpercentile(np.where(both, np.sqrt(np.maximum(lxy2 - 4 * sigma_len ** 2, 0.0)), np.nan), 90, axis=0)
     L = np.maximum(np.median(np.linalg.norm(b3, axis=-1), axis=0), np.nan_to_num(q90, nan=0.0))
     z = b3[..., 2]
     a = np.sqrt(np.maximum(L ** 2 - lxy2, 0.0))

@@ -28,8 +28,14 @@ def add_train_parser(sub) -> None:
     src = q.add_argument_group("data (either --h36m, or --data-3d with --data-2d)")
     add_train_arguments(q, src, h36m_required=False, epochs=20.0, epochs_help="passes over the 2D poses",
                         batch_size=32, lr=1e-4, threads=None)
-    src.add_argument("--data-3d", nargs="+", help="monocap .npz files with poses_3d (h36m17 or convertible)")
+    src.add_argument("--data-3d", nargs="+", help="3D poses: BVH or monocap .npz files with poses_3d (h36m17 or "
+                     "convertible)")
     src.add_argument("--data-2d", nargs="+", help="monocap .npz files with keypoints_2d (+ confidence)")
+    src.add_argument("--extra-3d", nargs="+", metavar="FILE",
+                     help="more 3D poses for the critic only, with either source (e.g. CMU MoCap walks; "
+                          "BVH or monocap .npz with poses_3d)")
+    src.add_argument("--bvh-fps", type=positive, default=30.0,
+                     help="rate BVH files of --data-3d and --extra-3d are resampled to (each 3D pose is used once)")
     q.add_argument("--lr-decay-epochs", default="5,10,15", help="divide the learning rate by 10 after these epochs")
     q.add_argument("--critic-steps", type=count, default=1, help="critic updates per generator update")
     q.add_argument("--no-kcs", action="store_true", help="critic without the KCS path (thesis ablation)")
@@ -52,17 +58,21 @@ def add_train_parser(sub) -> None:
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _npz_training_set(files_3d, files_2d, seed, upright=False):
+def _read_3d(files, fps: float | None) -> list[np.ndarray]:
+    """h36m17 3D poses of each of ``files`` (BVH or monocap npz, :func:`monocap.io.poses3d.read_poses_3d`)."""
+    from ..io.poses3d import read_poses_3d
+    from ..skeleton import get_skeleton
+    sk = get_skeleton("h36m17")
+    return [read_poses_3d(f, sk, fps) for f in files]
+
+
+def _npz_training_set(files_3d, files_2d, seed, upright=False, extra_3d=(), bvh_fps=None):
     from ..io.npz import load_monocap_npz
     from ..skeleton import convert, get_skeleton
     from .data import make_training_set
     sk = get_skeleton("h36m17")
-    P, W, V = [], [], []
-    for f in files_3d:
-        d = load_monocap_npz(f)
-        if d["poses_3d"] is None:
-            raise InputError(f"{f}: no 'poses_3d' (--data-3d needs 3D poses)")
-        P.append(d["poses_3d"] if d["skeleton"].name == sk.name else convert(d["poses_3d"], d["skeleton"].name, sk.name)[0])
+    P = _read_3d(files_3d, bvh_fps) + list(extra_3d)
+    W, V = [], []
     for f in files_2d:
         d = load_monocap_npz(f)
         if d["keypoints_2d"] is None:
@@ -88,17 +98,23 @@ def cmd_train(args) -> int:
 
     out = check_train_output(args)
     t0 = time.perf_counter()
+    extra = _read_3d(args.extra_3d or (), args.bvh_fps)
     if args.h36m:
         subj = subjects(args)
-        ts = h36m_training_set(args.h36m, subj, args.input_2d, seed=args.seed, upright=args.upright)
+        ts = h36m_training_set(args.h36m, subj, args.input_2d, seed=args.seed, upright=args.upright,
+                               extra_3d=extra)
         data_info = {"dataset": "Human3.6M", "subjects": list(subj), "input_2d": args.input_2d,
                      "licence": H36M_LICENCE}
     elif args.data_3d and args.data_2d:
-        ts = _npz_training_set(args.data_3d, args.data_2d, args.seed, args.upright)
+        ts = _npz_training_set(args.data_3d, args.data_2d, args.seed, args.upright, extra, args.bvh_fps)
         data_info = {"dataset": "files", "data_3d": [Path(f).name for f in args.data_3d],
                      "data_2d": [Path(f).name for f in args.data_2d]}
     else:
         raise InputError("give --h36m DIR, or both --data-3d and --data-2d")
+    if extra:
+        data_info["extra_3d"] = [Path(f).name for f in args.extra_3d]
+        data_info["extra_3d_poses"] = int(sum(len(p) for p in extra))
+        data_info["bvh_fps"] = args.bvh_fps
     log = train_log(args.log, sys.stdout if args.no_progress else sys.stderr)
     log(f"data: {ts.description}; ignored joints {list(ts.ignored_joints)} ({time.perf_counter() - t0:.1f} s)")
     sk = get_skeleton("h36m17")

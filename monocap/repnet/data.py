@@ -205,10 +205,14 @@ def make_training_set(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: n
 
 
 def h36m_training_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2d: str = "sh", *,
-                      n_val: int = 2000, seed: int = 0, upright: bool = False) -> TrainingSet:
+                      n_val: int = 2000, seed: int = 0, upright: bool = False,
+                      extra_3d=()) -> TrainingSet:
     """Human3.6M training data per PROTOCOLS.md: 3D poses of ``subjects`` (each frame once) and the
     2D of all four cameras, ``input_2d`` = ``"sh"`` (Stacked-Hourglass detections) or ``"gt"``
-    (ground-truth projections).  The two are shuffled independently during training."""
+    (ground-truth projections).  The two are shuffled independently during training.
+
+    ``extra_3d``: more h36m17 3D pose arrays ``(T, 17, 3)`` (e.g. CMU MoCap) added to the critic's
+    real poses; they have no 2D and take no part in the validation pairs."""
     from ..skeleton import get_skeleton
     if input_2d not in ("sh", "gt"):
         raise InputError(f"input_2d must be 'sh' or 'gt', got {input_2d!r}")
@@ -216,13 +220,21 @@ def h36m_training_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2
     sk = get_skeleton("h36m17")
     sp = h36m_split(data_dir, subjects)
     P3 = np.concatenate([p for p, (_, _, c) in zip(sp.poses_cam, sp.names) if c == 0])
+    n_h36m = len(P3)
+    extra = [np.asarray(p, dtype=np.float32) for p in extra_3d]
+    for i, p in enumerate(extra):
+        if p.ndim != 3 or p.shape[1:] != (sk.num_joints, 3) or not np.isfinite(p).all():
+            raise InputError(f"extra_3d[{i}]: expected finite (T, {sk.num_joints}, 3) h36m17 poses, got {p.shape}")
+    if extra:
+        P3 = np.concatenate([P3, *extra])
     if input_2d == "sh":
         W, V = np.concatenate(sp.sh_2d), np.concatenate(sp.sh_mask)
     else:
         W = np.concatenate(sp.gt_2d)
         V = np.ones(W.shape[:2], dtype=np.float32)
     G = np.concatenate(sp.poses_cam)
-    desc = (f"Human3.6M {', '.join(subjects)}: {len(P3)} 3D poses, {len(W)} 2D poses "
-            f"({'Stacked-Hourglass detections' if input_2d == 'sh' else 'ground-truth projections'}, 4 cameras)")
+    desc = (f"Human3.6M {', '.join(subjects)}: {n_h36m} 3D poses, {len(W)} 2D poses "
+            f"({'Stacked-Hourglass detections' if input_2d == 'sh' else 'ground-truth projections'}, 4 cameras)"
+            + (f"; {len(P3) - n_h36m} more 3D poses from {len(extra)} sequence(s)" if extra else ""))
     return make_training_set(P3, W, V, sk, val_pairs=(W, V, G), n_val=n_val, seed=seed, description=desc,
                              upright=upright)

@@ -47,13 +47,46 @@ def _walk_errors(seed: int, **kw) -> tuple[float, float]:
     return float(pa_mpjpe(rec.poses_3d, X).mean()), float(pa_mpjpe(md.poses_3d, X).mean())
 
 
+def test_second_difference_gradient_matches_finite_differences():
+    from monocap.methods.kcs import _second_difference_gradient
+    Y = np.random.default_rng(0).normal(size=(7, 5))
+
+    def f(Z):
+        return 0.5 * ((Z[2:] - 2 * Z[1:-1] + Z[:-2]) ** 2).sum()
+    num = np.zeros_like(Y)
+    for i in np.ndindex(Y.shape):
+        e = np.zeros_like(Y)
+        e[i] = 1e-6
+        num[i] = (f(Y + e) - f(Y - e)) / 2e-6
+    np.testing.assert_allclose(_second_difference_gradient(Y), num, atol=1e-6)
+
+
+def test_noise_smoothing_helps_on_noisy_walk_and_is_negligible_on_clean():
+    """noise_smooth (shape step's temporal penalty, grown with the estimated noise): measured on the
+    demo walk, seeds 0..4, 5 % noise: 45.1 / 38.2 / 41.6 / 42.8 / 46.3 mm without, 41.8 / 38.1 /
+    39.5 / 37.7 / 41.1 with; clean 28.5 / 19.2 / 25.1 / 27.3 / 24.1 without, 28.4 / 19.2 / 25.1 / 26.9 /
+    24.1 with."""
+    X, sk = _walk()
+    for seed in range(3):
+        clean = simulate_observations(X, sk, seed=seed)
+        noisy = simulate_observations(X, sk, seed=seed, noise_pct=5.0)
+        e = {}
+        for name, obs in (("clean", clean), ("noisy", noisy)):
+            for ns in (0.0, 2000.0):
+                r = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, noise_smooth=ns)
+                e[name, ns] = float(pa_mpjpe(r.poses_3d, X).mean())
+        assert abs(e["clean", 2000.0] - e["clean", 0.0]) < 0.5
+        assert e["noisy", 2000.0] < e["noisy", 0.0]
+        assert r.diagnostics["options"]["noise_smooth"] == 2000.0
+
+
 # ---------------------------------------------------------------------------------- CMU walk
 def test_walk_fixture_is_what_the_tests_assume():
     X, sk = _walk()
     assert X.shape == (90, 17, 3) and sk.name == "h36m17"
 
 
-# measured, seeds 0..4: KCS 28.5, 19.2, 25.1, 27.3, 24.1 (worst 28.5 -> bound 36)
+# measured, seeds 0..4: KCS 28.4, 19.2, 25.1, 26.9, 24.1 (worst 28.4 -> bound 36)
 #                       mean-depth 51.4, 21.2, 49.8, 51.4, 49.3
 WALK_BOUND_MM = 36.0
 

@@ -1,6 +1,8 @@
 """RepNet (thesis Ch. 5): layers, losses, preprocessing, training, model files, the shipped model."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -259,3 +261,30 @@ def test_cli_train_then_reconstruct(tmp_path, capsys):
     capsys.readouterr()
     assert main(["reconstruct", str(inp), "--method", "repnet", "--model", str(f3), "-o", str(tmp_path / "x.npz")]) == 2
     assert "not a monocap RepNet model" in capsys.readouterr().err
+
+
+def test_cli_extra_3d_goes_to_the_critic_only(tmp_path, capsys):
+    """``--extra-3d`` BVH poses join the critic's real poses (counted in the model header), not the 2D."""
+    from monocap.cli import main
+    from monocap.io.npz import save_monocap_npz
+    from monocap.repnet.store import load_model
+    P, sk = demo_walk()
+    f3, f2 = tmp_path / "p3.npz", tmp_path / "p2.npz"
+    save_monocap_npz(f3, poses_3d=P, skeleton=sk)
+    W = np.concatenate([simulate_observations(P, sk, seed=s).keypoints_2d for s in range(4)])
+    save_monocap_npz(f2, keypoints_2d=W, skeleton=sk)
+    bvh = Path(__file__).parents[1] / "data" / "cmu_35_01_head.bvh"
+    model = tmp_path / "m.safetensors"
+    args = ["train", "repnet", "--data-3d", str(f3), "--data-2d", str(f2), "-o", str(model), "--epochs", "0.2",
+            "--threads", "1", "--no-progress", "--extra-3d", str(bvh), "--bvh-fps", "30"]
+    assert main(args) == 0
+    info = load_model(model)[1]["info"]
+    from monocap.io.bvh import read_bvh
+    n_bvh = len(read_bvh(bvh).resample(30.0).poses_3d)
+    assert info["num_3d"] == len(P) + n_bvh and info["num_2d"] == len(W)
+    assert info["data"]["extra_3d"] == [bvh.name] and info["data"]["extra_3d_poses"] == n_bvh
+    capsys.readouterr()
+    bad = ["train", "repnet", "--data-3d", str(f3), "--data-2d", str(f2), "-o", str(tmp_path / "n.safetensors"),
+           "--epochs", "0.2", "--no-progress", "--extra-3d", str(f2)]
+    assert main(bad) == 2                                    # an npz without poses_3d
+    assert "no 'poses_3d'" in capsys.readouterr().err

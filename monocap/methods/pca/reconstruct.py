@@ -68,7 +68,7 @@ class PCAOptions:
     relative_variance: bool = option(False, "relative bone-length variance")
     k: int | None = option(None, "use only the first K base poses of the basis", flag="--basis-k", type=count)
     iterations: int = option(20, "camera/coefficient alternations, at most", type=count)
-    gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
+    gamma: float = option(0.3, "camera flip regulariser, Eq. 4.12", type=non_negative)
 
 
 # ----------------------------------------------------------------------------- shared pieces
@@ -225,7 +225,7 @@ def check_basis_args(iterations, tol):
 # ----------------------------------------------------------------------------- non-periodic
 @single_blas_thread
 def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
-                     basis: _basis.PoseBasis | str | None = None, beta: float = 3.0, gamma: float = 0.0,
+                     basis: _basis.PoseBasis | str | None = None, beta: float = 3.0, gamma: float = 0.3,
                      relative_variance: bool = False, k: int | None = None, iterations: int = 20,
                      tol: float = 1e-3, verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints: per-frame basis coefficients with the
@@ -239,7 +239,11 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             shipped name (``'walk'``, ``'run'``, ``'jump'``).
         beta: weight of ``r_B = beta sum_i Var(b_i)`` (Eq. 4.21) against the mean per-frame squared
             reprojection error in metres (residual / camera scale); 0 = unregularised.
-        gamma: camera flip regulariser (Eq. 4.12) of the camera step, 0 = off.
+        gamma: camera flip regulariser (Eq. 4.12) of the camera step, 0 = off.  0.3 was chosen on
+            other subjects' walks (leave-one-subject-out bases, subject 35 excluded, one walk each of
+            24 subjects, k = 6): PA-MPJPE clean 41.2 -> 40.0, 5 % noise 45.3 -> 42.1, 20 % noise
+            68.9 -> 63.8 mm against gamma = 0 (1.0 breaks down at 20 %: 87.8).  The periodic model
+            keeps 0: there the gain at 20 % noise changed sign from one gamma to the next.
         relative_variance: use ``Var(b_i) / mean(b_i)^2`` (Sec. 4.1.4; normalised by the basis
             mean pose's bone lengths) instead of ``Var(b_i)``.
         k: use only the first ``k`` base poses of the basis (default: all; Sec. 4.1.6.3).

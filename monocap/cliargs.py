@@ -145,8 +145,8 @@ def add_lift_options(p: argparse.ArgumentParser) -> None:
     """The options of ``monocap lift`` after INPUT and -o (shared with ``monocap batch``)."""
     p.add_argument("--method", choices=["auto", "supervised", "repnet", "blazepose", "kcs", "pca", "pca-periodic",
                                         "mean-pose"],
-                   default="auto", help="auto = the single-frame lifter the benchmarks show best (today the supervised "
-                   "baseline; README 'Which lifter'), refined over the sequence when there are >= 3 frames, fitted to "
+                   default="auto", help="auto = the single-frame lifter the benchmarks show best (today RepNet; "
+                   "README 'Which lifter'), refined over the sequence when there are >= 3 frames, fitted to "
                    "its 2D for photos; supervised / repnet = that lifter; blazepose = BlazePose's own 3D (world "
                    "landmarks) from the same detection, a baseline; kcs, pca, ... = a sequence method")
     p.add_argument("--mode", choices=["auto", "sequence", "photos"], default="auto",

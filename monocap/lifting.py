@@ -48,10 +48,12 @@ LIFTERS = tuple(_REGISTRY_LIFTERS)
 #: walks of subjects the basis never saw, mean over 25 subjects): pca 40.8 -> 30.0 mm clean, 44.8 -> 36.8
 #: at 5 % noise; KCS 37.2 -> 36.5 clean, 51.8 -> 46.9 at 5 % noise
 PERSON_FIT_METHODS = ("pca", "pca-periodic", "pca-auto", "kcs")
-#: what ``--method auto`` lifts with: the lifter the benchmarks show best (README, "Which lifter"):
-#: Human3.6M S9/S11 PA-MPJPE 60.0 (supervised) vs 79.8 mm (RepNet), CMU simulated cameras 90.6 vs
-#: 93.1 mm, LSP label reprojection 0.17 vs 0.16 torso lengths (docs/bench_lsp.md)
-AUTO_LIFTER = "supervised"
+#: what ``--method auto`` lifts with: the lifter the benchmarks of data unlike its training data show
+#: best (README, "Which lifter"): CMU subjects, motions and cameras never seen, PA-MPJPE 59.5 mm
+#: (RepNet) vs 83.4 (supervised; constant walking pose 77.6), LSP photos, label reprojection after
+#: the fit to the 2D 0.159 vs 0.167 torso lengths; on Human3.6M S9/S11 the supervised baseline is
+#: better (60.0 vs 81.2 mm) and stays one flag away (``--method supervised``)
+AUTO_LIFTER = "repnet"
 
 
 def _blazepose_reconstruction(kp: Keypoints2D, good: np.ndarray, W: np.ndarray, m: np.ndarray, sk) -> Reconstruction:

@@ -105,9 +105,13 @@ def test_detect_extra_has_a_python_marker():
 
 def test_demo_explains_a_learned_lifter_behind_its_baseline(capsys):
     pytest.importorskip("torch")
-    assert main(["demo", "--method", "repnet"]) == 0
+    # measured: supervised 109.3 mm against the baseline's 51.4 (seed 0); RepNet 37.1, KCS 28.5
+    assert main(["demo", "--method", "supervised"]) == 0
     line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("PA-MPJPE"))
     err, base = (float(v) for v in re.findall(r"PA-MPJPE ([\d.]+) mm \(baseline mean-pose depth: ([\d.]+) mm", line)[0])
     assert err > base and "learned from Human3.6M's detected 2D" in line and "synthetic camera" in line
-    assert main(["demo", "--method", "kcs"]) == 0          # no such note where the method is not behind
-    assert "trails the baseline" not in capsys.readouterr().out
+    for method in ("repnet", "kcs"):                      # no such note where the method is not behind
+        assert main(["demo", "--method", method]) == 0
+        line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("PA-MPJPE"))
+        err, base = (float(v) for v in re.findall(r"PA-MPJPE ([\d.]+) mm \(baseline mean-pose depth: ([\d.]+) mm", line)[0])
+        assert err < base and "trails the baseline" not in line

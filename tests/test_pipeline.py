@@ -70,8 +70,8 @@ def test_lift_openpose_folder_end_to_end(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["lift", str(tmp_path / "op"), "-o", str(out), "--render", "none"]) == 0
     cap = capsys.readouterr()
-    # auto = the supervised baseline (the best lifter in the benchmarks), refined over the sequence
-    assert "30 frame(s) as sequence, 29 lifted with supervised + temporal refinement" in cap.out
+    # auto = RepNet (the best lifter on data unlike its training data), refined over the sequence
+    assert "30 frame(s) as sequence, 29 lifted with repnet + temporal refinement" in cap.out
     # a frame that was not lifted is a warning (on stderr, also with -q)
     assert "monocap: warning: 1 frame(s) not lifted: 7: no person" in cap.err
     assert main(["lift", str(tmp_path / "op"), "-o", str(tmp_path / "quiet"), "--render", "none", "-q"]) == 0
@@ -79,7 +79,7 @@ def test_lift_openpose_folder_end_to_end(tmp_path, capsys):
     assert cap.out == "" and cap.err.strip() == "monocap: warning: 1 frame(s) not lifted: 7: no person (all in report.json)"
     rep = json.loads((out / "report.json").read_text())
     assert rep["failed"] == {"7": "no person"} and rep["refined"]
-    assert rep["method"] == "supervised" and rep["model"].endswith("supervised_h36m_sh.safetensors")
+    assert rep["method"] == "repnet" and rep["model"].endswith("repnet_h36m_sh.safetensors")
     d = load_monocap_npz(out / "op.npz")
     assert d["poses_3d"].shape == (30, 17, 3) and d["skeleton"].name == "h36m17"
     doc = json.loads((out / "op.json").read_text())

@@ -12,7 +12,7 @@ __all__ = ["add_parser", "run", "run_skeletons"]
 #: Human3.6M S9/S11 PA-MPJPE (mm) from the Stacked-Hourglass 2D (docs/bench_repnet.md); the mean-pose-depth
 #: baseline scores 115.7 mm there (all 232 sequence-camera pairs, 16 joints without Spine, Spine's 2D
 #: filled midway between Hip and Thorax)
-_H36M_PA_MM = {"repnet": 79.8, "supervised": 60.0}
+_H36M_PA_MM = {"repnet": 81.2, "supervised": 60.0}
 #: the demo's options of a method (the pca methods need a basis: the shipped walk one)
 _DEMO_KW = {"pca": {"basis": "walk"}, "pca-periodic": {"basis": "walk"}, "pca-auto": {"basis": "walk"}}
 

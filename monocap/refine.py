@@ -40,6 +40,8 @@ import numpy as np
 from .camera import camera_rotation, camera_scale
 from .errors import InputError
 from .methods.base import Reconstruction, check_observations, single_blas_thread
+from .methods.common import second_difference as _second_diff
+from .methods.common import second_difference_adjoint as _second_diff_adjoint
 from .skeleton import Skeleton
 
 __all__ = ["RefineConfig", "PERSON_FIT", "fit_person", "person_fit_config", "refine_sequence", "mirror_viterbi"]
@@ -96,19 +98,6 @@ def mirror_viterbi(Xc: np.ndarray, flip_cost: float = 0.02) -> np.ndarray:
     for t in range(T - 1, 0, -1):
         path[t - 1] = back[t, path[t]]
     return path.astype(bool)
-
-
-def _second_diff(x):
-    return x[2:] - 2 * x[1:-1] + x[:-2]
-
-
-def _second_diff_adjoint(a, n):
-    """The transpose of :func:`_second_diff` applied to ``a`` (``n - 2`` rows) -> ``n`` rows."""
-    g = np.zeros((n,) + a.shape[1:])
-    g[:-2] += a
-    g[1:-1] -= 2 * a
-    g[2:] += a
-    return g
 
 
 class _Energy:

@@ -19,7 +19,7 @@ from ..camera import estimate_weak_perspective, weak_perspective_project
 from ..errors import InputError
 
 __all__ = ["normalise_2d", "initial_cameras", "image_translations", "reprojection_rms", "svt",
-           "estimate_noise_px", "alternate"]
+           "estimate_noise_px", "alternate", "second_difference", "second_difference_adjoint"]
 
 
 def normalise_2d(W: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
@@ -79,6 +79,22 @@ def svt(M: np.ndarray, tau: float) -> tuple[np.ndarray, int]:
     return ((M @ V) * shrink) @ V.T, int(keep.sum())
 
 
+def second_difference(x: np.ndarray) -> np.ndarray:
+    """``x_{t+1} - 2 x_t + x_{t-1}`` over frames (axis 0): ``T - 2`` rows."""
+    return x[2:] - 2 * x[1:-1] + x[:-2]
+
+
+def second_difference_adjoint(a: np.ndarray, n: int) -> np.ndarray:
+    """The transpose of :func:`second_difference` applied to ``a`` (``n - 2`` rows) -> ``n`` rows, so
+    that ``second_difference_adjoint(second_difference(x), len(x))`` is the gradient of
+    ``1/2 ||second_difference(x)||^2``."""
+    g = np.zeros((n,) + a.shape[1:])
+    g[:-2] += a
+    g[1:-1] -= 2 * a
+    g[2:] += a
+    return g
+
+
 def estimate_noise_px(W: np.ndarray, mask: np.ndarray) -> float:
     """Robust 2D noise level (px) from second temporal differences ``(T, J, 2)``.
 
@@ -88,7 +104,7 @@ def estimate_noise_px(W: np.ndarray, mask: np.ndarray) -> float:
     """
     if W.shape[0] < 3:
         return 0.0
-    d2 = W[2:] - 2 * W[1:-1] + W[:-2]
+    d2 = second_difference(W)
     ok = (mask[2:] > 0) & (mask[1:-1] > 0) & (mask[:-2] > 0)
     v = d2[ok].ravel()
     if v.size < 8:

@@ -44,7 +44,8 @@ from ..skeleton import Skeleton
 from ..errors import InputError
 from ..options import count, non_negative, option
 from .base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
-from .common import estimate_noise_px, initial_cameras, normalise_2d, reprojection_rms, svt
+from .common import (estimate_noise_px, initial_cameras, normalise_2d, reprojection_rms, second_difference,
+                     second_difference_adjoint, svt)
 
 __all__ = ["KCSOptions", "reconstruct_kcs"]
 
@@ -171,7 +172,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
                 np.add.at(gX, (slice(None), eb), -gd)       # type: ignore[arg-type]
             gB = (Dm @ gX).reshape(T, -1)
             if w_s > 0 and T >= 3:
-                gB = gB + w_s * _second_difference_gradient(Y)
+                gB = gB + w_s * second_difference_adjoint(second_difference(Y), T)
             dB_new, rank = svt(Y - gB / L, lam_used / L)
             a_new = (1 + np.sqrt(1 + 4 * a * a)) / 2
             Y = dB_new + ((a - 1) / a_new) * (dB_new - dB_prev)
@@ -232,16 +233,6 @@ def _gauss_smooth(x: np.ndarray, sigma: float) -> np.ndarray:
         return x
     from scipy.ndimage import gaussian_filter1d
     return gaussian_filter1d(x, sigma, axis=0, mode="nearest")
-
-
-def _second_difference_gradient(Y: np.ndarray) -> np.ndarray:
-    """Gradient of ``1/2 sum_t ||Y_{t+1} - 2 Y_t + Y_{t-1}||^2`` over frames (axis 0), ``T >= 3``."""
-    d2 = Y[2:] - 2 * Y[1:-1] + Y[:-2]
-    g = np.zeros_like(Y)
-    g[:-2] += d2
-    g[1:-1] -= 2 * d2
-    g[2:] += d2
-    return g
 
 
 def _smooth_signs(a: np.ndarray, zref: np.ndarray, prior: float) -> np.ndarray:

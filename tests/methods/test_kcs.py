@@ -48,7 +48,10 @@ def _walk_errors(seed: int, **kw) -> tuple[float, float]:
 
 
 def test_second_difference_gradient_matches_finite_differences():
-    from monocap.methods.kcs import _second_difference_gradient
+    from monocap.methods.common import second_difference, second_difference_adjoint
+
+    def _second_difference_gradient(Y):
+        return second_difference_adjoint(second_difference(Y), len(Y))
     Y = np.random.default_rng(0).normal(size=(7, 5))
 
     def f(Z):

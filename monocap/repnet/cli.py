@@ -15,6 +15,10 @@ from .trainargs import H36M_LICENCE, add_train_arguments, check_train_output, ev
 
 __all__ = ["add_train_parser", "cmd_train"]
 
+#: ``--select`` choices: the validation keys whose mean picks the model (none: the last generator).
+SELECT = {"last": (), "val": ("val_pa_mpjpe_mm",), "held-out": ("val_held_out_pa_mpjpe_mm",),
+          "both": ("val_pa_mpjpe_mm", "val_held_out_pa_mpjpe_mm")}
+
 
 def add_train_parser(sub) -> None:
     p = sub.add_parser("train", help="train a model (RepNet, thesis Ch. 5; needs torch)")
@@ -34,8 +38,17 @@ def add_train_parser(sub) -> None:
     src.add_argument("--extra-3d", nargs="+", metavar="FILE",
                      help="more 3D poses for the critic only, with either source (e.g. CMU MoCap walks; "
                           "BVH or monocap .npz with poses_3d)")
+    src.add_argument("--val-3d", nargs="+", metavar="FILE",
+                     help="3D poses of people kept out of training (BVH or monocap .npz with poses_3d): seen through "
+                          "random cameras (PROTOCOLS.md, seeds 0-2) they are a second validation set, "
+                          "val_held_out_pa_mpjpe_mm in the log, that --select can choose the model on")
     src.add_argument("--bvh-fps", type=positive, default=30.0,
-                     help="rate BVH files of --data-3d and --extra-3d are resampled to (each 3D pose is used once)")
+                     help="rate BVH files of --data-3d, --extra-3d and --val-3d are resampled to "
+                          "(each 3D pose is used once)")
+    q.add_argument("--select", choices=list(SELECT), default="last",
+                   help="which generator the model file holds: the last one, or the one of the validation step "
+                        "with the lowest PA-MPJPE on the training data's validation frames (val), on --val-3d "
+                        "(held-out) or the mean of both (both)")
     q.add_argument("--lr-decay-epochs", default="5,10,15", help="divide the learning rate by 10 after these epochs")
     q.add_argument("--critic-steps", type=count, default=1, help="critic updates per generator update")
     q.add_argument("--no-kcs", action="store_true", help="critic without the KCS path (thesis ablation)")
@@ -67,22 +80,15 @@ def _read_3d(files, fps: float | None) -> list[np.ndarray]:
 
 
 def _npz_training_set(files_3d, files_2d, seed, upright=False, extra_3d=(), bvh_fps=None):
-    from ..io.npz import load_monocap_npz
-    from ..skeleton import convert, get_skeleton
+    from ..io.npz import load_observations
+    from ..skeleton import get_skeleton
     from .data import make_training_set
     sk = get_skeleton("h36m17")
     P = _read_3d(files_3d, bvh_fps) + list(extra_3d)
-    W, V = [], []
-    for f in files_2d:
-        d = load_monocap_npz(f)
-        if d["keypoints_2d"] is None:
-            raise InputError(f"{f}: no 'keypoints_2d' (--data-2d needs 2D keypoints)")
-        w, c = d["keypoints_2d"], d["confidence"]
-        if d["skeleton"].name != sk.name:
-            w, c = convert(w, d["skeleton"].name, sk.name, c)
-        W.append(w)
-        V.append(np.ones(w.shape[:2]) if c is None else c)
-    return make_training_set(np.concatenate(P), np.concatenate(W), np.concatenate(V), sk, seed=seed, upright=upright,
+    obs = [load_observations(f).converted(sk) for f in files_2d]
+    W = np.concatenate([o.keypoints_2d for o in obs])
+    V = np.concatenate([o.confidence for o in obs])
+    return make_training_set(np.concatenate(P), W, V, sk, seed=seed, upright=upright,
                              description=f"{len(files_3d)} 3D file(s), {len(files_2d)} 2D file(s)")
 
 
@@ -114,7 +120,21 @@ def cmd_train(args) -> int:
     if extra:
         data_info["extra_3d"] = [Path(f).name for f in args.extra_3d]
         data_info["extra_3d_poses"] = int(sum(len(p) for p in extra))
+    held_out = None
+    if args.val_3d:
+        from .data import simulated_pairs, validation_set
+        shared = set(map(str, args.val_3d)) & set(map(str, [*(args.extra_3d or ()), *(args.data_3d or ())]))
+        if shared:
+            raise InputError(f"--val-3d {sorted(shared)[0]} is also a training file; held-out poses must be "
+                             f"kept out of --data-3d and --extra-3d")
+        pairs = simulated_pairs(_read_3d(args.val_3d, args.bvh_fps), get_skeleton("h36m17"),
+                                missing_joints=ts.ignored_joints)
+        held_out = validation_set(*pairs, get_skeleton("h36m17"), seed=args.seed, upright=args.upright)
+        data_info["val_3d"] = [Path(f).name for f in args.val_3d]
+    if extra or held_out is not None:
         data_info["bvh_fps"] = args.bvh_fps
+    if SELECT[args.select] and "val_held_out_pa_mpjpe_mm" in SELECT[args.select] and held_out is None:
+        raise InputError(f"--select {args.select} needs --val-3d")
     log = train_log(args.log, sys.stdout if args.no_progress else sys.stderr)
     log(f"data: {ts.description}; ignored joints {list(ts.ignored_joints)} ({time.perf_counter() - t0:.1f} s)")
     sk = get_skeleton("h36m17")
@@ -125,12 +145,14 @@ def cmd_train(args) -> int:
     tcfg = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, lr_decay_epochs=decay,
                        critic_steps=args.critic_steps, norm=args.norm, joint_weights=args.joint_weights,
                        dropout=args.dropout, w_sym=args.w_sym, mirror=args.mirror, seed=args.seed, max_minutes=args.max_minutes, val_every=args.val_every,
-                       checkpoint_every=args.checkpoint_every, threads=args.threads, half=not args.float32)
+                       checkpoint_every=args.checkpoint_every, threads=args.threads, half=not args.float32,
+                       select=SELECT[args.select])
     info = {"data": data_info, "command": "monocap " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
             "torch": __import__("torch").__version__}
     summary = train_repnet(ts.poses_3d, ts.keypoints_2d, ts.visible, sk, out, model_cfg=mcfg, cfg=tcfg,
-                           resume=args.resume, validation=ts.validation, eval_joints=eval_joints(sk, ts.ignored_joints),
+                           resume=args.resume, validation=ts.validation,
+                           extra_validation=None if held_out is None else {"held_out": held_out}, eval_joints=eval_joints(sk, ts.ignored_joints),
                            ignored_joints=ts.ignored_joints, info=info, log=log, progress=not args.no_progress,
                            output_scale=ts.output_scale)
-    log(last_line(summary, ("step", "epoch", "val_pa_mpjpe_mm", "val_symmetry_mm")))
+    log(last_line(summary, ("step", "epoch", "val_pa_mpjpe_mm", "val_symmetry_mm", "val_held_out_pa_mpjpe_mm")))
     return 0

@@ -20,7 +20,7 @@ from ..errors import InputError
 from ..skeleton import Skeleton, convert
 
 __all__ = ["ALIGN_JOINTS", "H36MSplit", "align_to_template", "check_train_subjects", "h36m_split", "normalise_2d",
-           "upright_rotation", "rotate_2d"]
+           "simulated_pairs", "upright_rotation", "rotate_2d", "validation_set"]
 
 #: Joints whose Procrustes fit removes a 3D pose's rotation and scale (Sec. 5.6).
 ALIGN_JOINTS = ("LShoulder", "RShoulder", "LHip", "RHip")
@@ -196,12 +196,45 @@ def make_training_set(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: n
     ignored = tuple(skeleton.joints[j] for j in np.flatnonzero(vis.sum(0) == 0))
     val = None
     if val_pairs is not None and n_val > 0:
-        W2, V2, G3 = val_pairs
-        idx = np.random.default_rng(seed).choice(len(W2), size=min(n_val, len(W2)), replace=False)
-        W2i = rotate_2d(W2[idx], upright_rotation(W2[idx], V2[idx], skeleton)) if upright else W2[idx]
-        Wv, _, _ = normalise_2d(W2i, V2[idx], skeleton.root)
-        val = (Wv.astype(np.float32), (V2[idx] > 0).astype(np.float32), np.asarray(G3[idx], dtype=np.float64))
+        val = validation_set(*val_pairs, skeleton, n=n_val, seed=seed, upright=upright)
     return TrainingSet(P, Wn.astype(np.float32), vis, ignored, val, description, float(np.median(1.0 / s)))
+
+
+def validation_set(keypoints_2d: np.ndarray, visible: np.ndarray, poses_3d: np.ndarray, skeleton: Skeleton, *,
+                   n: int = 2000, seed: int = 0, upright: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(normalised 2D, visibility, 3D)`` of ``n`` random pairs (seeded) of paired 2D/3D poses,
+    prepared as the lifter's input is (turned upright with ``upright``, then :func:`normalise_2d`):
+    what :func:`monocap.repnet.train.train_repnet` scores in its log and selects a model on."""
+    W2, V2, G3 = (np.asarray(a) for a in (keypoints_2d, visible, poses_3d))
+    if not len(W2) == len(V2) == len(G3):
+        raise InputError(f"validation pairs: {len(W2)} 2D poses, {len(V2)} visibility rows, {len(G3)} 3D poses")
+    idx = np.random.default_rng(seed).choice(len(W2), size=min(n, len(W2)), replace=False)
+    W2i = rotate_2d(W2[idx], upright_rotation(W2[idx], V2[idx], skeleton)) if upright else W2[idx]
+    Wv, _, _ = normalise_2d(W2i, V2[idx], skeleton.root)
+    return Wv.astype(np.float32), (V2[idx] > 0).astype(np.float32), np.asarray(G3[idx], dtype=np.float64)
+
+
+def simulated_pairs(sequences, skeleton: Skeleton, *, missing_joints=(), seeds=(0, 1, 2),
+                    person_height_px: float = 200.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Paired ``(2D, visibility, 3D in the camera frame)`` from 3D ``sequences`` (each ``(T, J, 3)``,
+    Y up) seen through the PROTOCOLS.md random weak-perspective camera paths of ``seeds``
+    (:func:`monocap.simulate.simulate_observations`); ``missing_joints`` are marked not visible, as the
+    training 2D has them (e.g. ``Spine`` for Stacked-Hourglass detections)."""
+    from ..simulate import simulate_observations
+    miss = [skeleton.index(n) for n in missing_joints]
+    W, G = [], []
+    for P in sequences:
+        for s in seeds:
+            obs = simulate_observations(np.asarray(P, dtype=np.float64), skeleton, seed=int(s),
+                                        person_height_px=person_height_px)
+            W.append(obs.keypoints_2d_clean)
+            G.append(obs.poses_cam)
+    if not W:
+        raise InputError("simulated validation pairs: no 3D sequences given")
+    Wa = np.concatenate(W)
+    V = np.ones(Wa.shape[:2], dtype=np.float32)
+    V[:, miss] = 0.0
+    return Wa, V, np.concatenate(G)
 
 
 def h36m_training_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2d: str = "sh", *,

@@ -15,7 +15,13 @@ An epoch is one pass over the 2D poses.  The learning rate is multiplied by ``lr
 epoch in ``lr_decay_epochs``.  The loop (:class:`monocap.repnet.loop.TrainingLoop`, shared with the
 supervised baseline) is seeded and deterministic on one thread, checkpoints every
 ``checkpoint_every`` steps (and when it stops), and can resume from the checkpoint; validation
-numbers (PA-MPJPE on a held-aside set that the caller chooses) go to the log.
+numbers (PA-MPJPE on held-aside sets that the caller chooses) go to the log.
+
+**Model selection** (``select``, a tuple of validation keys): the written model is the generator
+at the validation step where the mean of those keys was lowest, not the last one (a GAN's last
+step is one draw of a fluctuating process).  The best generator so far is also written next to
+the checkpoint (``<checkpoint>.best``) each time it improves, so a run that is stopped or resumed
+keeps it.  Choose the keys before training, on validation data, never on test subjects.
 """
 from __future__ import annotations
 
@@ -32,7 +38,7 @@ from ..errors import InputError
 from ..skeleton import Skeleton
 from .model import Critic, PoseCameraNet, RepNetConfig, camera_loss, reprojection_loss
 from .loop import RunOptions, TrainingLoop
-from .store import load_checkpoint, save_checkpoint, save_model
+from .store import load_checkpoint, load_model, save_checkpoint, save_model
 
 __all__ = ["RunOptions", "TrainConfig", "train_repnet", "joint_weights"]
 
@@ -59,6 +65,7 @@ class TrainConfig(RunOptions):
     dropout: float = 0.2
     w_sym: float = 0.0
     mirror: bool = False
+    select: tuple[str, ...] = ()
 
     def __post_init__(self):
         if self.norm not in ("l1", "fro"):
@@ -67,6 +74,7 @@ class TrainConfig(RunOptions):
             raise ValueError(f"joint_weights must be 'released' or 'uniform', got {self.joint_weights!r}")
         if self.batch_size < 2 or self.epochs <= 0 or self.critic_steps < 1 or self.w_sym < 0:
             raise ValueError(f"invalid TrainConfig {self}")
+        self.select = tuple(self.select)
 
 
 def joint_weights(skeleton: Skeleton, kind: str) -> np.ndarray:
@@ -116,6 +124,7 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
                  out_path: str | Path, *, model_cfg: RepNetConfig | None = None, cfg: TrainConfig | None = None,
                  checkpoint: str | Path | None = None, resume: bool = False,
                  validation: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                 extra_validation: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None,
                  eval_joints: np.ndarray | None = None, ignored_joints=(), info: dict | None = None,
                  output_scale: float = 1.0,
                  log: Callable[[str], None] = print, progress: bool = True) -> dict:
@@ -125,7 +134,11 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         poses_3d: ``(N, J, 3)`` 3D training poses already aligned (:func:`~monocap.repnet.data.align_to_template`).
         keypoints_2d, visible: ``(M, J, 2)`` normalised 2D poses (:func:`~monocap.repnet.data.normalise_2d`)
             and ``(M, J)`` visibility; unpaired with ``poses_3d``.
-        validation: optional ``(normalised 2D, visibility, 3D ground truth)`` for the log only.
+        validation: optional ``(normalised 2D, visibility, 3D ground truth)``
+            (:func:`~monocap.repnet.data.validation_set`), scored as ``val_pa_mpjpe_mm`` and
+            ``val_symmetry_mm`` in every log line.
+        extra_validation: more such sets by name, scored as ``val_<name>_pa_mpjpe_mm`` (e.g. poses
+            of people the critic never saw, :func:`~monocap.repnet.data.simulated_pairs`).
         eval_joints: joints scored in validation (default all).
         checkpoint: checkpoint path (default ``out_path`` + ``.ckpt``); ``resume`` continues from it.
         output_scale: stored in the model; the lifter multiplies template-scale poses by it
@@ -166,28 +179,50 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
     M, N, B = len(data.w2d), len(data.poses3d), cfg.batch_size
     loop = TrainingLoop(cfg, M, ckpt, log=log, progress=progress)
     info = dict(info or {})
+    best_path = Path(str(ckpt) + ".best")
+    best: dict = {}
     if resume:
-        loop.resume(lambda path: load_checkpoint(path, gen, critic, opt_g, opt_d, rng))
+        h = loop.resume(lambda path: load_checkpoint(path, gen, critic, opt_g, opt_d, rng))
+        best = dict(h["info"].get("best") or {})
+        if best and not best_path.is_file():
+            raise InputError(f"--resume: the checkpoint's best model {best_path} is missing")
+    vsets = {"": validation} if validation is not None else {}
+    vsets.update({f"{k}_": v for k, v in (extra_validation or {}).items()})
+    keys = [f"val_{k}pa_mpjpe_mm" for k in vsets]
+    if cfg.select and not set(cfg.select) <= set(keys):
+        raise InputError(f"select {list(cfg.select)}: not among this run's validation numbers {keys}")
 
     def lr_at(s: int) -> float:
         ep = s / loop.steps_per_epoch
         return cfg.lr * cfg.lr_decay ** sum(ep >= e for e in cfg.lr_decay_epochs)
 
+    ej = np.arange(J) if eval_joints is None else np.asarray(eval_joints)
+
     def validate() -> dict:
-        assert validation is not None                  # the loop is given validate only with a validation set
-        Wv, Vv, Gv = validation
+        rec: dict = {}
         gen.eval()
-        with torch.inference_mode():
-            X = gen(torch.as_tensor(Wv, dtype=torch.float32) * torch.as_tensor(Vv > 0, dtype=torch.float32)[..., None])[0]
+        for name, (Wv, Vv, Gv) in vsets.items():
+            with torch.inference_mode():
+                X = gen(torch.as_tensor(Wv, dtype=torch.float32)
+                        * torch.as_tensor(Vv > 0, dtype=torch.float32)[..., None])[0]
+            X = X.double().numpy() / model_cfg.pose_scale
+            rec[f"val_{name}pa_mpjpe_mm"] = float(pa_mpjpe(X[:, ej], Gv[:, ej]).mean())
+            if not name:
+                rec["val_symmetry_mm"] = float(symmetry_error(X, skeleton).mean())
         gen.train()
-        X = X.double().numpy() / model_cfg.pose_scale
-        ej = np.arange(J) if eval_joints is None else np.asarray(eval_joints)
-        return {"val_pa_mpjpe_mm": float(pa_mpjpe(X[:, ej], Gv[:, ej]).mean()),
-                "val_symmetry_mm": float(symmetry_error(X, skeleton).mean())}
+        if cfg.select:
+            score = float(np.mean([rec[k] for k in cfg.select]))
+            rec["select"] = score
+            if not best or score < best["score"]:
+                best.update(step=loop.step, score=score)
+                save_model(best_path, gen, skeleton=skeleton, ignored_joints=ignored_joints, output_scale=output_scale,
+                           info={**info, "selected": {"step": loop.step, "keys": list(cfg.select), "score": score}})
+        return rec
 
     def write_checkpoint() -> None:
         save_checkpoint(ckpt, gen, critic, opt_g, opt_d, rng, skeleton=skeleton, ignored_joints=ignored_joints,
-                        position=loop.position(), info={**info, "train": _cfg_dict(cfg), "history": loop.history})
+                        position=loop.position(),
+                        info={**info, "train": _cfg_dict(cfg), "history": loop.history, "best": best})
 
     def train_step(step: int, idx: torch.Tensor) -> dict[str, float]:
         w, vis = data.w2d[idx], data.vis[idx].clone()
@@ -236,10 +271,15 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
 
     gen.train()
     stopped = loop.run(train_step, optimizers=(opt_g, opt_d), lr_at=lr_at,
-                       validate=None if validation is None else validate,
+                       validate=validate if vsets else None,
                        save_checkpoint=write_checkpoint)
     info.update(loop.summary(_cfg_dict(cfg)))
     info.update({"num_2d": M, "num_3d": N, "stopped": stopped})
+    if best:             # the checkpoint keeps the last state; the model is the selected one
+        gen.load_state_dict(load_model(best_path)[0].state_dict())
+        info["selected"] = {"step": best["step"], "epoch": round(best["step"] / loop.steps_per_epoch, 3),
+                            "keys": list(cfg.select), "score": best["score"]}
+        log(f"selected the generator of step {best['step']} (mean of {', '.join(cfg.select)}: {best['score']:.2f})")
     save_model(out_path, gen, skeleton=skeleton, ignored_joints=ignored_joints, info=info, half=cfg.half,
                output_scale=output_scale)
     loop.wrote(out_path)
@@ -250,4 +290,5 @@ def _cfg_dict(cfg: TrainConfig) -> dict:
     d = asdict(cfg)
     d["betas"] = list(d["betas"])
     d["lr_decay_epochs"] = list(d["lr_decay_epochs"])
+    d["select"] = list(d["select"])
     return d

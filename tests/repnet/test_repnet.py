@@ -288,3 +288,53 @@ def test_cli_extra_3d_goes_to_the_critic_only(tmp_path, capsys):
            "--epochs", "0.2", "--no-progress", "--extra-3d", str(f2)]
     assert main(bad) == 2                                    # an npz without poses_3d
     assert "no 'poses_3d'" in capsys.readouterr().err
+
+
+def test_cli_val_3d_selects_the_best_generator(tmp_path, capsys):
+    """``--val-3d`` poses give a second validation number; ``--select`` writes the generator of the
+    validation step with the lowest mean, also kept beside the checkpoint, and a resumed run keeps it."""
+    from monocap.cli import main
+    from monocap.io.npz import save_monocap_npz
+    from monocap.repnet.store import load_model
+    P, sk = demo_walk()
+    f3, f2, fv = tmp_path / "p3.npz", tmp_path / "p2.npz", tmp_path / "val.npz"
+    save_monocap_npz(f3, poses_3d=P[:60], skeleton=sk)
+    save_monocap_npz(fv, poses_3d=P[60:], skeleton=sk)
+    W = np.concatenate([simulate_observations(P[:60], sk, seed=s).keypoints_2d for s in range(6)])
+    save_monocap_npz(f2, keypoints_2d=W, skeleton=sk)
+    model = tmp_path / "m.safetensors"
+    args = ["train", "repnet", "--data-3d", str(f3), "--data-2d", str(f2), "-o", str(model), "--epochs", "4",
+            "--threads", "1", "--no-progress", "--val-every", "2", "--lr", "2e-3", "--val-3d", str(fv),
+            "--select", "held-out", "--float32"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    h = load_model(model)[1]["info"]
+    scores = [r["val_held_out_pa_mpjpe_mm"] for r in h["history"]]
+    assert len(scores) == h["steps"] // 2 == 22 and all(r["select"] == r["val_held_out_pa_mpjpe_mm"] for r in h["history"])
+    best = int(np.argmin(scores))
+    assert h["selected"]["step"] == h["history"][best]["step"] and h["selected"]["score"] == min(scores)
+    assert f"selected the generator of step {h['selected']['step']}" in out
+    assert h["data"]["val_3d"] == ["val.npz"]
+    a, b = load_model(model)[0], load_model(tmp_path / "m.safetensors.ckpt.best")[0]
+    for (k, v), (_, v2) in zip(a.state_dict().items(), b.state_dict().items()):
+        assert torch.equal(v, v2), k
+    # the checkpoint holds the last generator, not the selected one (unless the last is the best)
+    last, _ = load_model(tmp_path / "m.safetensors.ckpt")
+    same = all(torch.equal(v, v2) for v, v2 in zip(a.state_dict().values(), last.state_dict().values()))
+    assert same == (best == len(scores) - 1)
+    # resuming to more epochs keeps the best so far and selects among all steps
+    i = args.index("--epochs") + 1
+    assert main(args[:i] + ["6"] + args[i + 1:] + ["--resume"]) == 0
+    h2 = load_model(model)[1]["info"]
+    scores2 = [r["val_held_out_pa_mpjpe_mm"] for r in h2["history"]]
+    assert len(scores2) == 33 and scores2[:22] == scores and h2["selected"]["score"] == min(scores2)
+    capsys.readouterr()
+    # bad combinations are refused with a message naming the fix
+    bad = ["train", "repnet", "--data-3d", str(f3), "--data-2d", str(f2), "-o", str(tmp_path / "n.safetensors"),
+           "--epochs", "0.2", "--no-progress"]
+    assert main(bad + ["--select", "held-out"]) == 2
+    assert "needs --val-3d" in capsys.readouterr().err
+    assert main(bad + ["--val-3d", str(f3)]) == 2
+    assert "also a training file" in capsys.readouterr().err
+    assert main(bad + ["--select", "val"]) == 2          # files give no paired validation frames
+    assert "not among" in capsys.readouterr().err

@@ -115,7 +115,7 @@ def plot_summary(path, summary: list[list[str]]) -> Path:
         thesis, ours = number(r[1]), number(r[2])
         if thesis and ours and "ground truth" not in r[0]:
             rows.append((r[0], ours / thesis))
-    fig, ax = plt.subplots(figsize=(8, 0.28 * len(rows) + 1.2), dpi=120)
+    fig, ax = plt.subplots(figsize=(10, 0.28 * len(rows) + 1.2), dpi=120)
     y = list(range(len(rows)))
     better = [(v >= 1) if "PCK" in label else (v <= 1) for label, v in rows]
     # bars from 1 (the thesis) to the ratio, so that a log axis shows better and worse alike
@@ -125,6 +125,8 @@ def plot_summary(path, summary: list[list[str]]) -> Path:
     ax.invert_yaxis()
     ax.set(xscale="log", xlabel="monocap / thesis (green: better than the thesis; errors lower, PCK3D higher)",
            title="monocap against the thesis (summary rows of the report)")
+    ax.title.set_fontsize(9)
+    ax.xaxis.label.set_fontsize(7)
     fig.tight_layout()
     out = atomic_write(path, lambda fh: fig.savefig(fh, format="png"))
     plt.close(fig)
@@ -192,6 +194,19 @@ def build(args, output: Path, plot_dir: Path | None, argv_text: str, echo=None) 
     (exit status, the report's cells, :func:`monocap.bench.report.report_cells`)."""
     from ..io.atomic import atomic_write
     t0 = time.perf_counter()
+    if args.plot_from:
+        md = args.plot_from
+        if not md.is_file():
+            return _fail(f"{md}: no such report (--plot-from)")
+        rows = summary_from_markdown(md.read_text(encoding="utf-8"))
+        if not rows:
+            return _fail(f"{md}: no Summary table to plot (--plot-from takes a report of monocap bench all)")
+        plot_dir = args.plot_dir or DOCS / "plots"
+        plot_dir.mkdir(parents=True, exist_ok=True)
+        quick = "_quick" if md.stem.endswith("_quick") else ""
+        out = plot_summary(plot_dir / f"results{quick}.png", rows)
+        print(f"bench all: wrote {out} ({len(rows)} summary rows of {md})")
+        return 0
     only = {x.strip() for x in args.only.split(",")} if args.only else None
     results = []
     with _limit_threads(args.threads):
@@ -256,7 +271,18 @@ def build_parser() -> OneLineParser:
                     + ", ".join(j.name for j in JOBS))
     ap.add_argument("--reference-from", type=Path, metavar="REPORT.md", help="write the JSON of an existing "
                     "report's numbers beside it (REPORT.json) and exit; runs no benchmark")
+    ap.add_argument("--plot-from", type=Path, metavar="REPORT.md", help="draw the summary plot of an existing "
+                    "report (its Summary table) into --plot-dir and exit; runs no benchmark")
     return ap
+
+
+def summary_from_markdown(text: str) -> list[list[str]]:
+    """``[label, thesis, monocap]`` of every row of a report's Summary table (what :func:`plot_summary` draws)."""
+    rows: dict[str, dict[str, str]] = {}
+    for (section, _, _, label, column), cell in _check.cells_from_markdown(text).items():
+        if section == "Summary":
+            rows.setdefault(label, {})[column] = cell
+    return [[label.rsplit("#", 1)[0], r.get("thesis", ""), r.get("monocap", "")] for label, r in rows.items()]
 
 
 def _fail(message: str) -> int:
@@ -275,6 +301,19 @@ def run(argv: list[str] | None = None) -> int:
         out = _check.write_reference(_check.reference_path(md), _check.cells_from_markdown(
             md.read_text(encoding="utf-8")), md.name)
         print(f"bench all: wrote {out} ({len(_check.checked_cells(_check.read_reference(out)))} cells of {md})")
+        return 0
+    if args.plot_from:
+        md = args.plot_from
+        if not md.is_file():
+            return _fail(f"{md}: no such report (--plot-from)")
+        rows = summary_from_markdown(md.read_text(encoding="utf-8"))
+        if not rows:
+            return _fail(f"{md}: no Summary table to plot (--plot-from takes a report of monocap bench all)")
+        plot_dir = args.plot_dir or DOCS / "plots"
+        plot_dir.mkdir(parents=True, exist_ok=True)
+        quick = "_quick" if md.stem.endswith("_quick") else ""
+        out = plot_summary(plot_dir / f"results{quick}.png", rows)
+        print(f"bench all: wrote {out} ({len(rows)} summary rows of {md})")
         return 0
     only = {x.strip() for x in args.only.split(",")} if args.only else None
     if only and only - {j.name for j in JOBS}:

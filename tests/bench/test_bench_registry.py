@@ -13,7 +13,7 @@ from monocap.bench import all as bench_all
 from monocap.bench import registry
 from monocap.bench.check import (cells_from_markdown, checked_cells, compare_cells, read_reference,
                                  reference_path, write_reference)
-from monocap.bench.report import JobResult, parse_output, render_report, report_cells
+from monocap.bench.report import JobResult, parse_output, render_report, report_cells, summary_table
 from monocap.bench.table import Table
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
@@ -129,3 +129,17 @@ def test_reference_from_writes_the_json_beside_a_report(tmp_path, monkeypatch):
     monkeypatch.setenv("MONOCAP_DATA", str(tmp_path / "absent"))     # needs no data
     assert bench_all.run(["--reference-from", str(tmp_path / "R.md")]) == 0
     assert read_reference(tmp_path / "R.json") == checked_cells(report_cells(_results()))
+
+
+def test_plot_from_draws_a_reports_summary(tmp_path, monkeypatch):
+    pytest.importorskip("matplotlib")
+    results = _results()
+    text = render_report(results, command="c", quick=False, wall_s=1.0, machine="m")
+    (tmp_path / "R.md").write_text(text)
+    rows = bench_all.summary_from_markdown(text)
+    assert rows == [[r[0], r[1], r[2]] for r in summary_table(results).rows] and rows
+    monkeypatch.setenv("MONOCAP_DATA", str(tmp_path / "absent"))     # needs no data
+    assert bench_all.run(["--plot-from", str(tmp_path / "R.md"), "--plot-dir", str(tmp_path / "p")]) == 0
+    assert (tmp_path / "p" / "results.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    (tmp_path / "E.md").write_text("# no summary\n")
+    assert bench_all.run(["--plot-from", str(tmp_path / "E.md"), "--plot-dir", str(tmp_path / "p")]) == 2

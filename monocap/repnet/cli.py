@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cliargs import count, fraction, non_negative, positive
+from ..cliargs import count, fraction, non_negative, non_negative_count, positive
 from ..errors import InputError
 from .trainargs import H36M_LICENCE, add_train_arguments, check_train_output, eval_joints, last_line, subjects, train_log
 
@@ -38,6 +38,11 @@ def add_train_parser(sub) -> None:
     src.add_argument("--extra-3d", nargs="+", metavar="FILE",
                      help="more 3D poses for the critic only, with either source (e.g. CMU MoCap walks; "
                           "BVH or monocap .npz with poses_3d)")
+    src.add_argument("--extra-3d-views", type=non_negative_count, default=0, metavar="N",
+                     help="also give the generator the 2D of every --extra-3d sequence seen through N random camera "
+                          "paths (PROTOCOLS.md; weak and perspective in turn; the joints the training 2D lacks "
+                          "marked missing), unpaired like the rest: the weak supervision needs 2D of the poses "
+                          "people photograph, not their 3D")
     src.add_argument("--val-3d", nargs="+", metavar="FILE",
                      help="3D poses of people kept out of training (BVH or monocap .npz with poses_3d): seen through "
                           "random cameras (PROTOCOLS.md, seeds 0-2) they are a second validation set, "
@@ -97,7 +102,7 @@ def cmd_train(args) -> int:
         import torch  # noqa: F401
     except ImportError:
         raise InputError("RepNet training needs PyTorch: pip install torch==2.13.0") from None
-    from ..skeleton import get_skeleton
+    from ..skeleton import convert, get_skeleton
     from .data import h36m_training_set
     from .model import RepNetConfig
     from .train import TrainConfig, train_repnet
@@ -105,10 +110,24 @@ def cmd_train(args) -> int:
     out = check_train_output(args)
     t0 = time.perf_counter()
     extra = _read_3d(args.extra_3d or (), args.bvh_fps)
+    if args.extra_3d_views and not extra:
+        raise InputError("--extra-3d-views needs --extra-3d (the 3D poses whose views the generator sees)")
+    if args.extra_3d_views and not args.h36m:
+        raise InputError("--extra-3d-views works with --h36m (with --data-2d, give the 2D you want as files)")
     if args.h36m:
         subj = subjects(args)
+        views = None
+        if args.extra_3d_views:
+            from .data import simulated_pairs
+            # the joints the Human3.6M 2D lacks: those mpii16 (SH detections) does not map to; none for GT
+            sk17 = get_skeleton("h36m17")
+            lacks = convert(np.zeros((1, 16, 2)), "mpii16", "h36m17")[1][0] == 0
+            miss = tuple(sk17.joints[j] for j in np.flatnonzero(lacks)) if args.input_2d == "sh" else ()
+            views = simulated_pairs(extra, get_skeleton("h36m17"), missing_joints=miss,
+                                    seeds=range(1000, 1000 + args.extra_3d_views),
+                                    projections=("weak", "perspective"))[:2]
         ts = h36m_training_set(args.h36m, subj, args.input_2d, seed=args.seed, upright=args.upright,
-                               extra_3d=extra)
+                               extra_3d=extra, extra_2d=views)
         data_info = {"dataset": "Human3.6M", "subjects": list(subj), "input_2d": args.input_2d,
                      "licence": H36M_LICENCE}
     elif args.data_3d and args.data_2d:
@@ -120,6 +139,8 @@ def cmd_train(args) -> int:
     if extra:
         data_info["extra_3d"] = [Path(f).name for f in args.extra_3d]
         data_info["extra_3d_poses"] = int(sum(len(p) for p in extra))
+        if args.extra_3d_views:
+            data_info["extra_3d_views"] = args.extra_3d_views
     held_out = None
     if args.val_3d:
         from .data import simulated_pairs, validation_set

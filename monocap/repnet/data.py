@@ -215,18 +215,21 @@ def validation_set(keypoints_2d: np.ndarray, visible: np.ndarray, poses_3d: np.n
 
 
 def simulated_pairs(sequences, skeleton: Skeleton, *, missing_joints=(), seeds=(0, 1, 2),
-                    person_height_px: float = 200.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    person_height_px: float = 200.0,
+                    projections: tuple[str, ...] = ("weak",)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Paired ``(2D, visibility, 3D in the camera frame)`` from 3D ``sequences`` (each ``(T, J, 3)``,
-    Y up) seen through the PROTOCOLS.md random weak-perspective camera paths of ``seeds``
-    (:func:`monocap.simulate.simulate_observations`); ``missing_joints`` are marked not visible, as the
-    training 2D has them (e.g. ``Spine`` for Stacked-Hourglass detections)."""
+    Y up) seen through the PROTOCOLS.md random camera paths of ``seeds``
+    (:func:`monocap.simulate.simulate_observations`; the i-th seed with ``projections[i % n]``, weak
+    perspective by default); ``missing_joints`` are marked not visible, as the training 2D has them
+    (e.g. ``Spine`` for Stacked-Hourglass detections)."""
     from ..simulate import simulate_observations
     miss = [skeleton.index(n) for n in missing_joints]
     W, G = [], []
     for P in sequences:
-        for s in seeds:
+        for i, s in enumerate(seeds):
             obs = simulate_observations(np.asarray(P, dtype=np.float64), skeleton, seed=int(s),
-                                        person_height_px=person_height_px)
+                                        person_height_px=person_height_px,
+                                        projection=projections[i % len(projections)])
             W.append(obs.keypoints_2d_clean)
             G.append(obs.poses_cam)
     if not W:
@@ -239,13 +242,15 @@ def simulated_pairs(sequences, skeleton: Skeleton, *, missing_joints=(), seeds=(
 
 def h36m_training_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2d: str = "sh", *,
                       n_val: int = 2000, seed: int = 0, upright: bool = False,
-                      extra_3d=()) -> TrainingSet:
+                      extra_3d=(), extra_2d: tuple[np.ndarray, np.ndarray] | None = None) -> TrainingSet:
     """Human3.6M training data per PROTOCOLS.md: 3D poses of ``subjects`` (each frame once) and the
     2D of all four cameras, ``input_2d`` = ``"sh"`` (Stacked-Hourglass detections) or ``"gt"``
     (ground-truth projections).  The two are shuffled independently during training.
 
     ``extra_3d``: more h36m17 3D pose arrays ``(T, 17, 3)`` (e.g. CMU MoCap) added to the critic's
-    real poses; they have no 2D and take no part in the validation pairs."""
+    real poses; they have no 2D and take no part in the validation pairs.  ``extra_2d``: more
+    ``(2D (M, 17, 2) px, visibility (M, 17))`` for the generator, unpaired like the rest (e.g. the
+    :func:`simulated_pairs` views of ``extra_3d``)."""
     from ..skeleton import get_skeleton
     if input_2d not in ("sh", "gt"):
         raise InputError(f"input_2d must be 'sh' or 'gt', got {input_2d!r}")
@@ -269,5 +274,13 @@ def h36m_training_set(data_dir, subjects=("S1", "S5", "S6", "S7", "S8"), input_2
     desc = (f"Human3.6M {', '.join(subjects)}: {n_h36m} 3D poses, {len(W)} 2D poses "
             f"({'Stacked-Hourglass detections' if input_2d == 'sh' else 'ground-truth projections'}, 4 cameras)"
             + (f"; {len(P3) - n_h36m} more 3D poses from {len(extra)} sequence(s)" if extra else ""))
-    return make_training_set(P3, W, V, sk, val_pairs=(W, V, G), n_val=n_val, seed=seed, description=desc,
-                             upright=upright)
+    W_train, V_train = W, V
+    if extra_2d is not None:
+        W2, V2 = (np.asarray(a, dtype=np.float32) for a in extra_2d)
+        if W2.ndim != 3 or W2.shape[1:] != (sk.num_joints, 2) or V2.shape != W2.shape[:2]:
+            raise InputError(f"extra_2d: expected (M, {sk.num_joints}, 2) keypoints and (M, {sk.num_joints}) "
+                             f"visibility, got {W2.shape} and {V2.shape}")
+        W_train, V_train = np.concatenate([W, W2]), np.concatenate([V, V2])
+        desc += f"; {len(W2)} more 2D poses"
+    return make_training_set(P3, W_train, V_train, sk, val_pairs=(W, V, G), n_val=n_val, seed=seed,
+                             description=desc, upright=upright)

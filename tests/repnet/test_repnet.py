@@ -338,3 +338,54 @@ def test_cli_val_3d_selects_the_best_generator(tmp_path, capsys):
     assert "also a training file" in capsys.readouterr().err
     assert main(bad + ["--select", "val"]) == 2          # files give no paired validation frames
     assert "not among" in capsys.readouterr().err
+
+
+def test_simulated_pairs_cycle_projections_and_mark_missing_joints():
+    from monocap.repnet.data import simulated_pairs
+    P, sk = demo_walk()
+    W, V, G = simulated_pairs([P[:40], P[40:]], sk, missing_joints=("Spine",), seeds=(3, 4),
+                              projections=("weak", "perspective"))
+    n = 2 * len(P)                                   # 2 sequences x 2 seeds, 40 + (len(P) - 40) frames
+    assert W.shape == (n, 17, 2) and V.shape == (n, 17) and G.shape == (n, 17, 3)
+    assert (V[:, sk.index("Spine")] == 0).all() and V.sum() == n * 16
+    weak = simulate_observations(P[:40], sk, seed=3)
+    persp = simulate_observations(P[:40], sk, seed=4, projection="perspective")
+    np.testing.assert_array_equal(W[:40], weak.keypoints_2d_clean)
+    np.testing.assert_array_equal(W[40:80], persp.keypoints_2d_clean)
+    np.testing.assert_array_equal(G[40:80], persp.poses_cam)
+
+
+def test_h36m_training_set_takes_extra_2d_for_the_generator_only(monkeypatch):
+    """``extra_2d`` joins the generator's 2D; the validation pairs stay Human3.6M's own."""
+    import monocap.repnet.data as rd
+    P, sk = demo_walk()
+    obs = [simulate_observations(P, sk, seed=s) for s in range(4)]
+    fake = rd.H36MSplit(("S1",), [("S1", "Walking", c) for c in range(4)], [o.poses_cam for o in obs],
+                        [o.keypoints_2d for o in obs], [o.keypoints_2d for o in obs],
+                        [np.ones((len(P), 17), np.float32) for _ in obs])
+    monkeypatch.setattr(rd, "h36m_split", lambda data_dir, subjects, actions=None: fake)
+    extra = simulate_observations(P[:30], sk, seed=9)
+    base = rd.h36m_training_set("unused", ("S1",), n_val=50)
+    ts = rd.h36m_training_set("unused", ("S1",), n_val=50, extra_3d=[P[:30]],
+                              extra_2d=(extra.keypoints_2d, extra.confidence))
+    assert len(ts.keypoints_2d) == len(base.keypoints_2d) + 30 and len(ts.poses_3d) == len(base.poses_3d) + 30
+    for a, b in zip(ts.validation, base.validation):
+        np.testing.assert_array_equal(a, b)
+    assert "30 more 2D poses" in ts.description
+    with pytest.raises(InputError, match="extra_2d"):
+        rd.h36m_training_set("unused", ("S1",), extra_2d=(extra.keypoints_2d[:, :16], extra.confidence))
+
+
+def test_cli_extra_3d_views_needs_extra_3d_and_h36m(tmp_path, capsys):
+    from monocap.cli import main
+    from monocap.io.npz import save_monocap_npz
+    P, sk = demo_walk()
+    f3, f2 = tmp_path / "p3.npz", tmp_path / "p2.npz"
+    save_monocap_npz(f3, poses_3d=P, skeleton=sk)
+    save_monocap_npz(f2, keypoints_2d=simulate_observations(P, sk, seed=0).keypoints_2d, skeleton=sk)
+    base = ["train", "repnet", "--data-3d", str(f3), "--data-2d", str(f2), "-o", str(tmp_path / "m.safetensors"),
+            "--no-progress", "--extra-3d-views", "2"]
+    assert main(base) == 2
+    assert "needs --extra-3d" in capsys.readouterr().err
+    assert main(base + ["--extra-3d", str(f3)]) == 2
+    assert "works with --h36m" in capsys.readouterr().err

@@ -194,19 +194,6 @@ def build(args, output: Path, plot_dir: Path | None, argv_text: str, echo=None) 
     (exit status, the report's cells, :func:`monocap.bench.report.report_cells`)."""
     from ..io.atomic import atomic_write
     t0 = time.perf_counter()
-    if args.plot_from:
-        md = args.plot_from
-        if not md.is_file():
-            return _fail(f"{md}: no such report (--plot-from)")
-        rows = summary_from_markdown(md.read_text(encoding="utf-8"))
-        if not rows:
-            return _fail(f"{md}: no Summary table to plot (--plot-from takes a report of monocap bench all)")
-        plot_dir = args.plot_dir or DOCS / "plots"
-        plot_dir.mkdir(parents=True, exist_ok=True)
-        quick = "_quick" if md.stem.endswith("_quick") else ""
-        out = plot_summary(plot_dir / f"results{quick}.png", rows)
-        print(f"bench all: wrote {out} ({len(rows)} summary rows of {md})")
-        return 0
     only = {x.strip() for x in args.only.split(",")} if args.only else None
     results = []
     with _limit_threads(args.threads):

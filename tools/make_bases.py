@@ -1,4 +1,5 @@
-"""Build the shipped pose bases monocap/data/basis_{walk,run,jump}.npz (thesis Sec. 4.1.6.1).
+"""Build the shipped pose bases monocap/data/basis_{walk,run,jump}.npz (thesis Sec. 4.1.6.1) and the
+walking style set monocap/data/styles_walk.npz (monocap.methods.pca.styles).
 
 PCA (monocap.methods.pca.basis.fit_basis, k = 6: the optimum of thesis Fig. 4.8 / Sec. 4.1.6.3) of h36m17
 poses at 30 Hz, each made root-relative and turned to the canonical heading (hip line on +X,
@@ -11,6 +12,8 @@ Y up), from the CMU data in ../shared/data/cmu:
   35_17, 35_23, 35_24, 35_25).  The subject-35 jogs of cmu/asfamc (35_17-35_26) are not used: the
   ASF skeleton has no joint map to h36m17.
 * jump: cmu/positions/{train,test}/jumping except train/jumping_1 (= 13_11, the benchmark trial).
+* walk-styles: the walk basis's trials grouped by subject, one k-basis per subject, plus the pooled
+  walk basis (named "all").
 
 CMU data: free for all uses (mocap.cs.cmu.edu, NSF EIA-0196217).
 
@@ -26,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from monocap.methods.pca.basis import fit_basis, save_basis
+from monocap.methods.pca.styles import fit_style_bases, save_style_bases
 from monocap.io.bvh import read_bvh
 from monocap.skeleton import convert, get_skeleton
 
@@ -63,6 +67,13 @@ def main() -> None:
         n = sum(len(p) for _, p in items)
         print(f"wrote {out} ({out.stat().st_size / 1024:.1f} KB): {len(items)} sequences, {n} poses at 30 Hz, "
               f"k={b.k}, {100 * b.explained_variance.sum() / b.total_variance:.1f} % of the variance")
+        if name == "walk":
+            groups: dict[str, list[np.ndarray]] = {}
+            for trial, p in items:
+                groups.setdefault(trial.split("_")[0], []).append(p)
+            st = fit_style_bases(groups, sk, args.k)
+            out = save_style_bases(st, Path(args.outdir) / "styles_walk.npz")
+            print(f"wrote {out} ({out.stat().st_size / 1024:.1f} KB): {len(st.names)} styles ({', '.join(st.names)})")
 
 
 if __name__ == "__main__":

@@ -14,6 +14,9 @@ Rows:
 * ``+ person fit``: the Sec. 4.1 result refined with :func:`monocap.refine.fit_person` (the
   person's own constant bone lengths, a tie to the 2D as strong as its noise allows, a weak pull to
   the basis poses);
+* ``4.1 styles`` (only with ``--rows styles``: it costs one reconstruction per style): the mixture
+  over styles of :mod:`monocap.methods.pca.styles` -- one k = 6 basis per training subject plus
+  the pooled k = 6 basis, the best-reprojecting one kept -- alone and + person fit;
 * KCS (Sec. 4.2, learning-free, so the same on every subject), and KCS + person fit;
 * the constant-pose and mean-pose-depth baselines (:mod:`monocap.methods.baselines`).
 
@@ -32,6 +35,7 @@ from collections import defaultdict
 import numpy as np
 
 from ..methods.pca.basis import fit_basis
+from ..methods.pca.styles import StyleBases, fit_style_bases, reconstruct_pca_styles
 from ..cliargs import OneLineParser, count
 from ..metrics import pa_mpjpe
 from ..methods import (reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose, reconstruct_pca,
@@ -50,7 +54,10 @@ CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(n
               "noise 5%": dict(noise_pct=5.0, occlusion=0.0)}
 ROWS = ("4.1 non-periodic k=6 (thesis, shipped)", "4.1 periodic k=6 (thesis, shipped)",
         "4.1 non-periodic k=10", "4.1 non-periodic k=6 + person fit", "4.1 non-periodic k=10 + person fit",
+        "4.1 styles k=6", "4.1 styles k=6 + person fit",
         "KCS", "KCS + person fit", "baseline: mean pose aligned", "baseline: mean-pose depth, fitted x/y")
+#: rows run only when ``--rows`` asks for them (one reconstruction per style: about 25x the 4.1 row)
+OPT_IN_ROWS = ("4.1 styles k=6", "4.1 styles k=6 + person fit")
 
 
 def loso_basis(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 10):
@@ -60,8 +67,15 @@ def loso_basis(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 1
     return fit_basis(list(train.values()), get_skeleton("h36m17"), k, sources=list(train))
 
 
+def loso_styles(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 6) -> StyleBases:
+    """The style set for test subject ``subject``: one basis per other subject except 35 and the
+    pooled basis of them (the shipped ``walk-styles`` recipe without the test subject)."""
+    groups = {t: list(d.values()) for t, d in walks.items() if t not in (subject, "35")}
+    return fit_style_bases(groups, get_skeleton("h36m17"), k)
+
+
 def _task(item):
-    subject, trial, P, basis, view, cond, rows = item
+    subject, trial, P, basis, styles, view, cond, rows = item
     sk = get_skeleton("h36m17")
     obs = simulate_observations(P, sk, seed=view, **CONDITIONS[cond])
     W, m = obs.keypoints_2d, obs.confidence
@@ -83,12 +97,17 @@ def _task(item):
     b6 = basis.truncated(6)
     base_fn = {"4.1 non-periodic k=6 (thesis, shipped)": lambda: reconstruct_pca(W, sk, m, basis=b6),
                "4.1 non-periodic k=10": lambda: reconstruct_pca(W, sk, m, basis=basis.truncated(10)),
+               "4.1 styles k=6": lambda: reconstruct_pca_styles(W, sk, m, styles=styles),
                "KCS": lambda: reconstruct_kcs(W, sk, m)}
     for label, fn in base_fn.items():
-        run(label, fn)
+        if label != "4.1 styles k=6":
+            run(label, fn)
     run("4.1 periodic k=6 (thesis, shipped)", lambda: reconstruct_pca_periodic(W, sk, m, basis=b6))
     run("4.1 non-periodic k=6 + person fit", fit("4.1 non-periodic k=6 (thesis, shipped)"))
     run("4.1 non-periodic k=10 + person fit", fit("4.1 non-periodic k=10"))
+    if styles is not None:
+        run("4.1 styles k=6", lambda: reconstruct_pca_styles(W, sk, m, styles=styles))
+        run("4.1 styles k=6 + person fit", fit("4.1 styles k=6"))
     run("KCS + person fit", fit("KCS"))
     run("baseline: mean pose aligned", lambda: reconstruct_mean_pose(W, sk, m))
     run("baseline: mean-pose depth, fitted x/y", lambda: reconstruct_mean_depth(W, sk, m))
@@ -127,7 +146,7 @@ def build_parser() -> OneLineParser:
 
 def run(argv: list[str] | None = None) -> int:
     ap, args, conds = parse_with_conditions(build_parser, argv, CONDITIONS)
-    rows = pick(ap, args.rows, ROWS, "rows", exact=False)
+    rows = pick(ap, args.rows, ROWS, "rows", exact=False) if args.rows else [r for r in ROWS if r not in OPT_IN_ROWS]
     paths, nwalk = args.paths, args.walks
     if args.quick:
         paths, conds, nwalk = 1, ["clean"], min(nwalk or 2, 2)
@@ -144,8 +163,9 @@ def run(argv: list[str] | None = None) -> int:
     items = []
     for s in subjects:
         basis = loso_basis(walks, s)
+        styles = loso_styles(walks, s) if any(r in OPT_IN_ROWS for r in rows) else None
         for trial, P in list(walks[s].items())[:nwalk]:
-            items += [(s, trial, P, basis, v, c, rows) for c in conds for v in range(paths)]
+            items += [(s, trial, P, basis, styles, v, c, rows) for c in conds for v in range(paths)]
     print(f"{len(subjects)} test subjects, {len({(i[0], i[1]) for i in items})} walks, {paths} path(s), "
           f"conditions: {', '.join(conds)}; bases: every other subject's walks except subject 35's\n")
     t0 = time.perf_counter()

@@ -5,6 +5,8 @@
 * :mod:`.reconstruct` -- the reconstruction: per-frame weak-perspective cameras with the flip
   regulariser, per-frame coefficients with the bone-length-variance regulariser (Eq. 4.10);
 * :mod:`.periodic` -- periodic (sine) coefficients (Sec. 4.1.3);
+* :mod:`.styles` -- a mixture over styles (one basis per training person, the best-reprojecting
+  one kept: ``pca-styles``);
 * :mod:`.classify` -- motion classification (Sec. 4.1.6.9): periodic / non-periodic segments from
   the periodic model's 2D error, and ``pca-auto``, which reconstructs each with its model.
 """
@@ -12,7 +14,9 @@ from .basis import SHIPPED_BASES, PoseBasis, fit_basis, load_basis, save_basis
 from .classify import PCAAutoOptions, classify_motion, reconstruct_pca_auto
 from .periodic import PCAPeriodicOptions, periodic_coefficients, periodic_init, reconstruct_pca_periodic
 from .reconstruct import PCAOptions, reconstruct_pca
+from .styles import PCAStylesOptions, StyleBases, fit_style_bases, load_style_bases, reconstruct_pca_styles, save_style_bases
 
 __all__ = ["PoseBasis", "fit_basis", "load_basis", "save_basis", "SHIPPED_BASES", "reconstruct_pca",
            "reconstruct_pca_periodic", "reconstruct_pca_auto", "classify_motion", "periodic_init",
-           "periodic_coefficients", "PCAOptions", "PCAPeriodicOptions", "PCAAutoOptions"]
+           "periodic_coefficients", "PCAOptions", "PCAPeriodicOptions", "PCAAutoOptions", "PCAStylesOptions",
+           "StyleBases", "fit_style_bases", "load_style_bases", "save_style_bases", "reconstruct_pca_styles"]

@@ -43,6 +43,8 @@ def add_train_parser(sub) -> None:
                           "paths (PROTOCOLS.md; weak and perspective in turn; the joints the training 2D lacks "
                           "marked missing), unpaired like the rest: the weak supervision needs 2D of the poses "
                           "people photograph, not their 3D")
+    src.add_argument("--extra-3d-views-noise", type=non_negative, default=0.0, metavar="PX",
+                     help="std of Gaussian noise (px, on a 200 px tall person) added to the --extra-3d-views 2D")
     src.add_argument("--val-3d", nargs="+", metavar="FILE",
                      help="3D poses of people kept out of training (BVH or monocap .npz with poses_3d): seen through "
                           "random cameras (PROTOCOLS.md, seeds 0-2) they are a second validation set, "
@@ -125,7 +127,8 @@ def cmd_train(args) -> int:
             miss = tuple(sk17.joints[j] for j in np.flatnonzero(lacks)) if args.input_2d == "sh" else ()
             views = simulated_pairs(extra, get_skeleton("h36m17"), missing_joints=miss,
                                     seeds=range(1000, 1000 + args.extra_3d_views),
-                                    projections=("weak", "perspective"))[:2]
+                                    projections=("weak", "perspective"),
+                                    noise_px=args.extra_3d_views_noise)[:2]
         ts = h36m_training_set(args.h36m, subj, args.input_2d, seed=args.seed, upright=args.upright,
                                extra_3d=extra, extra_2d=views)
         data_info = {"dataset": "Human3.6M", "subjects": list(subj), "input_2d": args.input_2d,
@@ -141,6 +144,7 @@ def cmd_train(args) -> int:
         data_info["extra_3d_poses"] = int(sum(len(p) for p in extra))
         if args.extra_3d_views:
             data_info["extra_3d_views"] = args.extra_3d_views
+            data_info["extra_3d_views_noise_px"] = args.extra_3d_views_noise
     held_out = None
     if args.val_3d:
         from .data import simulated_pairs, validation_set

@@ -215,13 +215,15 @@ def validation_set(keypoints_2d: np.ndarray, visible: np.ndarray, poses_3d: np.n
 
 
 def simulated_pairs(sequences, skeleton: Skeleton, *, missing_joints=(), seeds=(0, 1, 2),
-                    person_height_px: float = 200.0,
-                    projections: tuple[str, ...] = ("weak",)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    person_height_px: float = 200.0, projections: tuple[str, ...] = ("weak",),
+                    noise_px: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Paired ``(2D, visibility, 3D in the camera frame)`` from 3D ``sequences`` (each ``(T, J, 3)``,
     Y up) seen through the PROTOCOLS.md random camera paths of ``seeds``
     (:func:`monocap.simulate.simulate_observations`; the i-th seed with ``projections[i % n]``, weak
     perspective by default); ``missing_joints`` are marked not visible, as the training 2D has them
-    (e.g. ``Spine`` for Stacked-Hourglass detections)."""
+    (e.g. ``Spine`` for Stacked-Hourglass detections).  ``noise_px`` > 0 adds N(0, noise_px^2) pixel
+    noise to every coordinate (seeded by the camera seed; the person is ``person_height_px`` tall),
+    as a detector's 2D would have."""
     from ..simulate import simulate_observations
     miss = [skeleton.index(n) for n in missing_joints]
     W, G = [], []
@@ -230,7 +232,10 @@ def simulated_pairs(sequences, skeleton: Skeleton, *, missing_joints=(), seeds=(
             obs = simulate_observations(np.asarray(P, dtype=np.float64), skeleton, seed=int(s),
                                         person_height_px=person_height_px,
                                         projection=projections[i % len(projections)])
-            W.append(obs.keypoints_2d_clean)
+            w = obs.keypoints_2d_clean
+            if noise_px > 0:
+                w = w + np.random.default_rng(20000 + int(s)).normal(0.0, noise_px, w.shape)
+            W.append(w)
             G.append(obs.poses_cam)
     if not W:
         raise InputError("simulated validation pairs: no 3D sequences given")

@@ -353,6 +353,11 @@ def test_simulated_pairs_cycle_projections_and_mark_missing_joints():
     np.testing.assert_array_equal(W[:40], weak.keypoints_2d_clean)
     np.testing.assert_array_equal(W[40:80], persp.keypoints_2d_clean)
     np.testing.assert_array_equal(G[40:80], persp.poses_cam)
+    Wn, Vn, Gn = simulated_pairs([P[:40], P[40:]], sk, missing_joints=("Spine",), seeds=(3, 4),
+                                 projections=("weak", "perspective"), noise_px=5.0)
+    d = (Wn - W)[Vn > 0]
+    assert abs(d.std() - 5.0) < 0.3 and abs(d.mean()) < 0.3
+    np.testing.assert_array_equal(Gn, G)
 
 
 def test_h36m_training_set_takes_extra_2d_for_the_generator_only(monkeypatch):

@@ -37,6 +37,7 @@ from ..skeleton import (
     bone_lengths,
     bones_from_poses,
     convert,
+    get_joint_map,
     get_skeleton,
     poses_from_bones,
 )
@@ -106,7 +107,8 @@ class _Cond:
 
 def _sh_missing() -> np.ndarray:
     """h36m17 joints that Stacked-Hourglass (mpii16) detections do not have (mask 0 after convert)."""
-    return convert(np.zeros((1, 16, 2)), "mpii16", "h36m17")[1][0] == 0
+    sk = get_skeleton("h36m17")
+    return np.isin(sk.joints, get_joint_map("mpii16", "h36m17").missing)
 
 
 def _cmu_eval(seqs, lifters: dict, cond: _Cond, seeds, ej, lengths=None) -> dict:

@@ -100,14 +100,11 @@ def _task(item):
                "4.1 styles k=6": lambda: reconstruct_pca_styles(W, sk, m, styles=styles),
                "KCS": lambda: reconstruct_kcs(W, sk, m)}
     for label, fn in base_fn.items():
-        if label != "4.1 styles k=6":
-            run(label, fn)
+        run(label, fn)
     run("4.1 periodic k=6 (thesis, shipped)", lambda: reconstruct_pca_periodic(W, sk, m, basis=b6))
     run("4.1 non-periodic k=6 + person fit", fit("4.1 non-periodic k=6 (thesis, shipped)"))
     run("4.1 non-periodic k=10 + person fit", fit("4.1 non-periodic k=10"))
-    if styles is not None:
-        run("4.1 styles k=6", lambda: reconstruct_pca_styles(W, sk, m, styles=styles))
-        run("4.1 styles k=6 + person fit", fit("4.1 styles k=6"))
+    run("4.1 styles k=6 + person fit", fit("4.1 styles k=6"))
     run("KCS + person fit", fit("KCS"))
     run("baseline: mean pose aligned", lambda: reconstruct_mean_pose(W, sk, m))
     run("baseline: mean-pose depth, fitted x/y", lambda: reconstruct_mean_depth(W, sk, m))

@@ -104,7 +104,7 @@ def cmd_train(args) -> int:
         import torch  # noqa: F401
     except ImportError:
         raise InputError("RepNet training needs PyTorch: pip install torch==2.13.0") from None
-    from ..skeleton import convert, get_skeleton
+    from ..skeleton import get_joint_map, get_skeleton
     from .data import h36m_training_set
     from .model import RepNetConfig
     from .train import TrainConfig, train_repnet
@@ -121,10 +121,8 @@ def cmd_train(args) -> int:
         views = None
         if args.extra_3d_views:
             from .data import simulated_pairs
-            # the joints the Human3.6M 2D lacks: those mpii16 (SH detections) does not map to; none for GT
-            sk17 = get_skeleton("h36m17")
-            lacks = convert(np.zeros((1, 16, 2)), "mpii16", "h36m17")[1][0] == 0
-            miss = tuple(sk17.joints[j] for j in np.flatnonzero(lacks)) if args.input_2d == "sh" else ()
+            # the joints the Human3.6M 2D lacks: those SH detections (mpii16) do not have; none for GT
+            miss = get_joint_map("mpii16", "h36m17").missing if args.input_2d == "sh" else ()
             views = simulated_pairs(extra, get_skeleton("h36m17"), missing_joints=miss,
                                     seeds=range(1000, 1000 + args.extra_3d_views),
                                     projections=("weak", "perspective"),
@@ -158,7 +156,7 @@ def cmd_train(args) -> int:
         data_info["val_3d"] = [Path(f).name for f in args.val_3d]
     if extra or held_out is not None:
         data_info["bvh_fps"] = args.bvh_fps
-    if SELECT[args.select] and "val_held_out_pa_mpjpe_mm" in SELECT[args.select] and held_out is None:
+    if "val_held_out_pa_mpjpe_mm" in SELECT[args.select] and held_out is None:
         raise InputError(f"--select {args.select} needs --val-3d")
     log = train_log(args.log, sys.stdout if args.no_progress else sys.stderr)
     log(f"data: {ts.description}; ignored joints {list(ts.ignored_joints)} ({time.perf_counter() - t0:.1f} s)")

@@ -29,6 +29,12 @@ class JointMap:
     doc: tuple[str, ...]
 
     @property
+    def missing(self) -> tuple[str, ...]:
+        """The target joints the source does not have (e.g. ``Spine`` for mpii16 -> h36m17)."""
+        tgt = get_skeleton(self.target)
+        return tuple(tgt.joints[t] for t, row in enumerate(self.rows) if not row)
+
+    @property
     def matrix(self) -> np.ndarray:
         """(J_target, J_source) weights; an all-zero row is a joint the source lacks."""
         M = np.zeros((len(self.rows), len(get_skeleton(self.source).joints)))

@@ -441,3 +441,13 @@ def test_heading_pair_is_the_hips_skipping_zero_length_pairs():
     # on poses, CMU's zero-length hip joints (on the root) are passed over for the hips proper
     assert cmu.heading_pair(cmu.rest_pose) == (cmu.index("LeftHip"), cmu.index("RightHip"))
     assert Skeleton("chain", ("a", "b"), (-1, 0)).heading_pair() is None
+
+
+def test_joint_map_missing_names_the_joints_a_source_lacks():
+    from monocap.skeleton import convert, get_joint_map, get_skeleton
+    for src in ("mpii16", "coco17", "h36m32"):
+        jm = get_joint_map(src, "h36m17")
+        n = get_skeleton(src).num_joints
+        mask = convert(np.zeros((1, n, 2)), src, "h36m17")[1][0]
+        assert jm.missing == tuple(j for j, v in zip(get_skeleton("h36m17").joints, mask) if v == 0)
+    assert get_joint_map("mpii16", "h36m17").missing == ("Spine",)

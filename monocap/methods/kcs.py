@@ -58,6 +58,8 @@ class KCSOptions:
     iterations: int = option(10, "camera/shape alternations", type=count)
     gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
     length_slack: float = option(0.2, "softness of the bone-length constraint", type=non_negative)
+    knee_weight: float = option(1.0, "weight of 'knees do not bend backwards' in the legs' depth signs (0 = off)",
+                                type=non_negative)
     camera_regime: str = option("auto", "is the person's image scale constant (e.g. far away) or varying",
                                 choices=("auto", "constant", "varying"))
     bone_step: bool = option(True, "literal Algorithm 2 (no bone-length step)", flag="--no-bone-step")
@@ -67,7 +69,8 @@ class KCSOptions:
 def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                     initial_pose: np.ndarray | None = None, lam: float = 0.05, noise_lam: float = 20.0,
                     iterations: int = 10, svt_iterations: int = 20, bone_step: bool = True,
-                    length_slack: float = 0.2, sign_prior: float = 0.01, camera_regime: str = "auto",
+                    length_slack: float = 0.2, sign_prior: float = 0.01, knee_weight: float = 1.0,
+                    camera_regime: str = "auto",
                     extra_weight: float = 0.2, gamma: float = 0.0, noise_smooth: float = 2000.0, tol: float = 1e-4,
                     verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints with the KCS method (Algorithm 2).
@@ -91,6 +94,9 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             0 = exact lengths.
         sign_prior: bone step, weight of the current depth sign against temporal smoothness of
             the depth when choosing each bone's depth sign.
+        knee_weight: bone step, weight of "a knee does not bend backwards" when choosing the legs'
+            depth signs (:func:`_knee_signs`; skeletons without knees are unaffected); 0 = off.
+            Applied in the ``"constant"`` camera regime only.
         camera_regime: ``"constant"`` (the person's image scale is constant: scales are smoothed
             over 30 frames and ``length_slack`` is used as given), ``"varying"`` (perspective
             camera, person moving in depth: scales smoothed over 2 frames, 10 x ``length_slack``),
@@ -125,6 +131,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             raise InputError(f"initial_pose: expected a finite ({J}, 3) array, got {X0.shape}")
     root = skeleton.root
     X0 = X0 - X0[root]
+    knees = knee_hinges(skeleton, X0)
     nt = skeleton.num_tree_bones
     C = skeleton.C[:, :nt]              # (J, b) Eq. 4.35, tree bones
     Dm = skeleton.D[:nt]                # (b, J) Eq. 4.36: bones -> root-relative joints
@@ -193,7 +200,12 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             sigma_len = noise_px / spread / float(np.median(s_t))      # 2D noise in the units of X0
             # trust the raw 2D less than the shape step's (denoised) estimate as the noise grows
             obs_weight = 1.0 / (1.0 + (sigma_len / 0.01) ** 2)
-            X = _bone_step(X, K, s_t, skeleton, both, Wn, slack, sign_prior, obs_weight, sigma_len)
+            # the knee rule only where the bone lengths are trusted: with the person moving in depth
+            # (perspective, Human3.6M's cameras) enforcing the legs' signs made bench kcs worse
+            # (Human3.6M mean 85.5 -> 94.1 mm), and so did the true signs (8 sequences x 2 cameras:
+            # 84.5 -> 93.2)
+            X = _bone_step(X, K, s_t, skeleton, both, Wn, slack, sign_prior, obs_weight, sigma_len,
+                           knees if regime == "constant" else None, knee_weight)
         history.append(reprojection_rms(Wn, m, X, K, tr) * spread)
 
         # ---- camera step (Eq. 4.50-4.53)
@@ -211,7 +223,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             "noise_px": noise_px, "lam": lam_used, "camera_regime": regime, "runtime_s": time.perf_counter() - t_start,
             "options": {"lam": lam, "noise_lam": noise_lam, "iterations": iterations,
                         "svt_iterations": svt_iterations, "bone_step": bone_step, "length_slack": length_slack,
-                        "sign_prior": sign_prior, "camera_regime": camera_regime, "extra_weight": extra_weight,
+                        "sign_prior": sign_prior, "knee_weight": knee_weight, "camera_regime": camera_regime, "extra_weight": extra_weight,
                         "gamma": gamma, "noise_smooth": noise_smooth}}
     return Reconstruction(poses_3d=X, cameras=K_px, translations=t_px, skeleton=skeleton, diagnostics=diag)
 
@@ -267,8 +279,99 @@ def _smooth_signs(a: np.ndarray, zref: np.ndarray, prior: float) -> np.ndarray:
     return sg[idx]
 
 
+_COMBOS = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])      # (thigh, shin) depth signs
+
+
+def _hip_axis_joints(skeleton: Skeleton) -> tuple[int, int] | None:
+    """``(left, right)`` hip joints: the thighs' parent joints if they are a left/right pair."""
+    hips = {skeleton.bones[t][0] for t, _ in skeleton.knee_bones}
+    for l, r in zip(skeleton.left, skeleton.right):
+        if l in hips and r in hips:
+            return l, r
+    return None
+
+
+def knee_hinges(skeleton: Skeleton, pose: np.ndarray) -> np.ndarray:
+    """``(k, 3)`` int rows ``(thigh bone, shin bone, direction)`` for the knees of ``skeleton``
+    (:attr:`Skeleton.knee_bones`) that have a left/right hip axis; empty without.
+
+    ``direction`` is the way the knee bends, read from ``pose`` (``(J, 3)``, the initial
+    configuration): +1 if it bends like a human knee (the shin behind the thigh, ``bend > 0`` in
+    :func:`_knee_signs`), -1 the other way; a pose whose knee is straight (``|bend| < 0.05``) says
+    nothing and the human direction is taken.  The built-in rest poses all bend their knees about
+    30 degrees the human way.
+    """
+    hips = _hip_axis_joints(skeleton)
+    if hips is None:
+        return np.zeros((0, 3), dtype=int)
+    h = pose[hips[0]] - pose[hips[1]]
+    h = h / max(float(np.linalg.norm(h)), 1e-12)
+    rows = []
+    for thigh, shin in skeleton.knee_bones:
+        u = pose[skeleton.bones[thigh][1]] - pose[skeleton.bones[thigh][0]]
+        v = pose[skeleton.bones[shin][1]] - pose[skeleton.bones[shin][0]]
+        bend = float(np.cross(u, v) @ h) / max(float(np.linalg.norm(u) * np.linalg.norm(v)), 1e-12)
+        rows.append((thigh, shin, -1 if bend < -0.05 else 1))
+    return np.array(rows, dtype=int).reshape(-1, 3)
+
+
+def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L: np.ndarray,
+                skeleton: Skeleton, knees: np.ndarray, prior: float, weight: float = 1.0,
+                margin: float = 0.1) -> np.ndarray:
+    """Depth signs of each leg's (thigh, shin) chosen jointly: a knee does not bend backwards.
+
+    ``sg`` (T, b) are the per-bone signs of :func:`_smooth_signs`, ``a`` their depth magnitudes,
+    ``bxy`` the image-plane bones and ``L`` the bone lengths (camera frame).  A knee's flexion axis
+    is the body's left-right axis: for the Skeleton convention (facing +Z, left at +X) a bent knee
+    has ``h = (thigh x shin) . (left hip - right hip) / (|thigh| |shin|) > 0`` (CMU walks: 1st
+    percentile 0.18, median 0.47).  Of the four sign pairs per frame mostly two satisfy it; a
+    Viterbi pass over frames picks among them as :func:`_smooth_signs` does for single bones (the
+    same smoothness and agreement with the current depth ``z``) plus a cost for a knee bent
+    backwards: ``weight`` x the mean squared depth once ``h < -margin``, ramping in from ``h = 0``
+    (a sign disagreement costs ``prior`` x that).  A straight knee costs nothing: penalising
+    ``h < 0.1`` instead made the synthetic trotting quadruped of the tests, whose knees straighten
+    in every stride, worse (27.9 -> 34.0 mm over 5 seeds; 23.2 with this rule).  ``knees`` rows
+    are ``(thigh, shin, direction)`` (:func:`knee_hinges`; -1 flips ``h`` for a knee that bends
+    the other way); the hip axis is taken from the pose of the signs ``sg``.  Measured (walk35,
+    every 3rd walk, path 0, PA-MPJPE): 28.8 mm with the per-bone signs, 21.5 with this, 14.3 with
+    the true signs; at 5 % noise 41.0 -> 37.4.
+    """
+    hips = _hip_axis_joints(skeleton)
+    T = len(a)
+    if hips is None or T < 3:
+        return sg
+    tree = len(a[0])
+    X = (skeleton.D[:tree].T @ np.concatenate([bxy, (sg * a)[..., None]], -1))          # (T, J, 3)
+    h = X[:, hips[0]] - X[:, hips[1]]
+    h = h / (np.linalg.norm(h, axis=-1, keepdims=True) + 1e-12)
+    out = sg.copy()
+    for thigh, shin, direction in knees:
+        idx = [thigh, shin]
+        u = np.concatenate([np.repeat(bxy[:, None, thigh], 4, 1), (_COMBOS[:, 0] * a[:, thigh, None])[..., None]], -1)
+        v = np.concatenate([np.repeat(bxy[:, None, shin], 4, 1), (_COMBOS[:, 1] * a[:, shin, None])[..., None]], -1)
+        bend = direction * (np.cross(u, v) * h[:, None]).sum(-1) / max(float(L[thigh] * L[shin]), 1e-12)   # (T, 4)
+        w = prior * np.maximum((a[:, idx] ** 2).mean(0), 1e-12)                               # (2,)
+        unary = ((np.where(z[:, None, idx] >= 0, 1.0, -1.0) * _COMBOS[None] < 0) * w).sum(-1)
+        unary = unary + weight * float((a[:, idx] ** 2).mean()) * np.clip(-bend / margin, 0.0, 1.0)
+        zs = _COMBOS[None] * a[:, None, idx]                                                  # (T, 4, 2)
+        cost = unary[0][:, None] + unary[1][None, :]                                          # (c_{t-1}, c_t)
+        back = np.zeros((T, 4, 4), dtype=np.int8)
+        for t in range(2, T):
+            d = zs[t][None, None] - 2 * zs[t - 1][None, :, None] + zs[t - 2][:, None, None]    # (i, j, k, 2)
+            tot = cost[:, :, None] + (d ** 2).sum(-1) + unary[t][None, None]
+            back[t] = tot.argmin(0)
+            cost = tot.min(0)
+        c = np.zeros(T, dtype=np.int64)
+        f = int(cost.argmin())
+        c[T - 2], c[T - 1] = f // 4, f % 4
+        for t in range(T - 1, 1, -1):
+            c[t - 2] = back[t][c[t - 1], c[t]]
+        out[:, idx] = _COMBOS[c]
+    return out
+
+
 def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: float, obs_weight: float,
-               sigma_len: float = 0.0):
+               sigma_len: float = 0.0, knees: np.ndarray | None = None, knee_weight: float = 1.0):
     """Move every tree bone along its camera's viewing axis towards its sequence length (Prop. 1).
 
     In each frame's camera frame (rows r1, r2, r3 = r1 x r2; ``X`` in world units, ``s`` the
@@ -279,7 +382,9 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     ``sign * sqrt(l^2 - |b_xy|^2)``, the sign from :func:`_smooth_signs`).  The sequence length
     ``l`` is the median current 3D length, raised to the 90th percentile of the observed
     image-plane lengths (a projection only shortens a bone), each corrected for the noise
-    ``sigma_len`` (2D noise in the units of ``X``): ``sqrt(|b_xy|^2 - 4 sigma_len^2)``.
+    ``sigma_len`` (2D noise in the units of ``X``): ``sqrt(|b_xy|^2 - 4 sigma_len^2)``.  With
+    ``knees`` (:func:`knee_hinges`) and ``knee_weight > 0``, the signs of each leg's thigh and shin are
+    chosen together (:func:`_knee_signs`).
     """
     R = camera_rotation(K)                               # (T, 3, 3)
     Xc = X @ np.swapaxes(R, 1, 2)                        # camera-frame poses
@@ -297,10 +402,21 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     L = np.maximum(np.median(np.linalg.norm(b3, axis=-1), axis=0), np.nan_to_num(q90, nan=0.0))
     z = b3[..., 2]
     a = np.sqrt(np.maximum(L ** 2 - lxy2, 0.0))
-    dz = _smooth_signs(a, z, sign_prior) * a
+    sg = _smooth_signs(a, z, sign_prior)
+    if knees is not None and len(knees) and knee_weight > 0:
+        sg = _knee_signs(sg, a, bxy, z, L, skeleton, knees, sign_prior, knee_weight)
+    dz = sg * a
+    # the legs' pull towards the current depth keeps the chosen sign: towards -z it would undo the
+    # knee decision wherever a bone is near the image plane.  (Measured on walk35, every 3rd walk,
+    # path 0: the true signs with the sign kept on every bone give 14.3 mm, without it 28.7; but
+    # keeping the per-bone Viterbi signs of the other bones costs at 5 % noise, 41.0 -> 62.1 mm.)
+    zt = z.copy()
+    if knees is not None and len(knees) and knee_weight > 0:
+        legs = knees[:, :2].ravel()
+        zt[:, legs] = np.abs(z[:, legs]) * sg[:, legs]
     for _ in range(8 if slack > 0 else 0):
         r = np.sqrt(lxy2 + dz ** 2) + 1e-12
-        dz = dz - ((r - L) * dz / r + slack * (dz - z)) / ((dz / r) ** 2 + slack)
+        dz = dz - ((r - L) * dz / r + slack * (dz - zt)) / ((dz / r) ** 2 + slack)
     bnew = np.concatenate([bxy, dz[..., None]], -1)
     # X = B D (Eq. 4.36): root-relative joints from the new bones, then back to the world frame
     return (skeleton.D[: len(tree)].T @ bnew) @ R

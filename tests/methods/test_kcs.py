@@ -89,9 +89,10 @@ def test_walk_fixture_is_what_the_tests_assume():
     assert X.shape == (90, 17, 3) and sk.name == "h36m17"
 
 
-# measured, seeds 0..4: KCS 28.4, 19.2, 25.1, 26.9, 24.1 (worst 28.4 -> bound 36)
+# measured, seeds 0..4: KCS 20.2, 17.5, 20.3, 22.5, 19.6 (worst 22.5 -> bound 30; before the knee
+#                       rule of the depth signs 28.4, 19.2, 25.1, 26.9, 24.1)
 #                       mean-depth 51.4, 21.2, 49.8, 51.4, 49.3
-WALK_BOUND_MM = 36.0
+WALK_BOUND_MM = 30.0
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -101,13 +102,57 @@ def test_kcs_walk_pa_mpjpe_below_bound(seed):
 
 
 def test_kcs_walk_clearly_beats_mean_depth():
-    # measured: KCS mean 24.8 mm, mean-depth mean 44.6 mm (ratio 0.56).  Seed 1 is a side view
-    # (azimuth 252 deg) where the mean pose's depth is nearly right: 19.2 vs 21.2.
+    # measured: KCS mean 20.0 mm, mean-depth mean 44.6 mm (ratio 0.45).  Seed 1 is a side view
+    # (azimuth 252 deg) where the mean pose's depth is nearly right: 17.5 vs 21.2.
     errs = np.array([_walk_errors(s) for s in SEEDS])
     kcs, md = errs.mean(0)
     assert kcs < 0.7 * md
     assert (errs[:, 0] < errs[:, 1]).all()
 
+
+
+def test_the_knee_rule_of_the_depth_signs_is_what_helps_the_legs():
+    """knee_weight (a knee does not bend backwards, chosen jointly for thigh and shin): measured on
+    the demo walk, seeds 0..4, clean: 28.4 / 19.2 / 25.1 / 26.9 / 24.1 mm without, 20.2 / 17.5 / 20.3 /
+    22.5 / 19.6 with (5 % noise: mean 39.6 -> 37.6; 10 % missing: 30.8 -> 23.8)."""
+    X, sk = _walk()
+    errs = []
+    for seed in SEEDS:
+        obs, rec = _walk_run(seed)
+        off = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, knee_weight=0.0)
+        assert off.diagnostics["options"]["knee_weight"] == 0.0 and rec.diagnostics["options"]["knee_weight"] == 1.0
+        errs.append((float(pa_mpjpe(rec.poses_3d, X).mean()), float(pa_mpjpe(off.poses_3d, X).mean())))
+    errs = np.array(errs)
+    assert (errs[:, 0] < errs[:, 1]).all()
+    assert errs[:, 0].mean() < errs[:, 1].mean() - 3.0
+
+
+def test_knee_hinges_read_the_bend_direction_from_the_initial_pose():
+    from monocap.methods.kcs import knee_hinges
+    from monocap.skeleton import get_skeleton
+    sk = get_skeleton("h36m17")
+    rest = np.asarray(sk.rest_pose)
+    rows = knee_hinges(sk, rest)
+    names = [(sk.joints[sk.bones[t][0]], sk.joints[sk.bones[t][1]], sk.joints[sk.bones[s][1]]) for t, s, _ in rows]
+    assert names == [("RHip", "RKnee", "RFoot"), ("LHip", "LKnee", "LFoot")]
+    assert rows[:, 2].tolist() == [1, 1]            # the built-in rest pose bends its knees the human way
+    # the same pose with its shins mirrored through the thighs' line bends the other way
+    other = rest.copy()
+    for hip, knee, foot in (("RHip", "RKnee", "RFoot"), ("LHip", "LKnee", "LFoot")):
+        a, k, f = rest[sk.index(hip)], rest[sk.index(knee)], rest[sk.index(foot)]
+        u = (k - a) / np.linalg.norm(k - a)
+        v = f - k
+        other[sk.index(foot)] = k + 2 * (v @ u) * u - v
+    assert knee_hinges(sk, other)[:, 2].tolist() == [-1, -1]
+    # straight knees say nothing: the human direction
+    straight = rest.copy()
+    for hip, knee, foot in (("RHip", "RKnee", "RFoot"), ("LHip", "LKnee", "LFoot")):
+        a, k = rest[sk.index(hip)], rest[sk.index(knee)]
+        straight[sk.index(foot)] = k + (k - a)
+    assert knee_hinges(sk, straight)[:, 2].tolist() == [1, 1]
+    # a chain without knees (the robot arm) has none, and KCS runs it unchanged
+    _, arm = _arm()
+    assert arm.knee_bones == () and knee_hinges(arm, np.asarray(arm.rest_pose)).shape == (0, 3)
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_kcs_reprojection_decreases_and_matches_the_result(seed):
@@ -127,7 +172,7 @@ def test_kcs_reprojection_decreases_and_matches_the_result(seed):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_kcs_walk_keeps_bone_lengths_nearly_constant(seed):
     # Prop. 1 (diag Psi constant), which the bone step pulls towards.  measured: largest per-bone
-    # std over time 4.5-5.5 mm (bone lengths 0.1-0.45 m).  The ground truth has up to 0.9 mm
+    # std over time 3.7-5.0 mm (bone lengths 0.1-0.45 m).  The ground truth has up to 0.9 mm
     # (thorax->shoulder is not one rigid CMU bone).
     _, rec = _walk_run(seed)
     X, sk = _walk()
@@ -135,17 +180,17 @@ def test_kcs_walk_keeps_bone_lengths_nearly_constant(seed):
     assert bone_length_std(rec.poses_3d, sk, scale_normalise=False).max() < 7.0
 
 
-# measured, seeds 0..4: 27.3, 20.7, 25.4, 27.8, 23.2 (worst 27.8 -> bound 35); tested on two of
+# measured, seeds 0..4: 19.4, 18.2, 20.6, 22.7, 19.3 (worst 22.7 -> bound 30); tested on two of
 # them (the worst, 3, and the side view, 1) to keep the suite fast
 @pytest.mark.parametrize("seed", [1, 3])
 def test_kcs_walk_static_camera_below_bound(seed):
     obs, _ = _walk_run(seed, static=True)
     assert obs.params["drift_deg_per_frame"] == 0.0
     kcs, _ = _walk_errors(seed, static=True)
-    assert kcs < 35.0
+    assert kcs < 30.0
 
 
-# measured, seeds 0..4: 35.8, 25.8, 28.8, 37.3, 30.5 (worst 37.3 -> bound 47); reprojection of the
+# measured, seeds 0..4: 21.3, 26.2, 21.7, 27.7, 21.9 (worst 27.7 -> bound 36); reprojection of the
 # visible joints 5.6-12.5 px -> 0.15-0.40 px; tested on seeds 1 and 3 (the worst) as above
 @pytest.mark.parametrize("seed", [1, 3])
 def test_kcs_walk_with_10_percent_occlusion_below_looser_bound(seed):
@@ -155,11 +200,11 @@ def test_kcs_walk_with_10_percent_occlusion_below_looser_bound(seed):
     h = rec.diagnostics["reprojection_px"]
     assert h[-1] <= h[0]
     kcs, _ = _walk_errors(seed, occlusion=0.1)
-    assert kcs < 47.0
+    assert kcs < 36.0
 
 
 def test_kcs_literal_variant_runs_and_the_bone_step_is_what_helps():
-    # measured seed 0: literal (bone_step=False) 52.0 mm vs default 28.5 mm, mean-depth 51.4 mm:
+    # measured seed 0: literal (bone_step=False) 52.0 mm vs default 20.2 mm, mean-depth 51.4 mm:
     # without the bone step no depth leaves the initial pose (module docstring).
     obs, rec = _walk_run(0, bone_step=False)
     assert rec.diagnostics["options"]["bone_step"] is False
@@ -304,9 +349,11 @@ def test_quadruped_motion_is_a_rigid_tree_with_symmetric_legs():
     assert np.allclose([L[0, a] - L[0, b] for a, b in sk.bone_pairs], 0.0)
 
 
-# measured, seeds 0..4: KCS 30.8, 14.0, 31.7, 35.0, 25.6 (mean 27.4; worst 35.0 -> bound 44);
-# mean pose 71.9 on every seed (ratio of means 0.38).  With a straight-legged rest pose the legs'
-# depth signs are less determined: KCS 22.0-63.6 mm (mean 46.2) against a mean pose of 76.6 mm.
+# measured, seeds 0..4: KCS 25.9, 16.1, 24.3, 25.2, 24.7 (mean 23.2; worst 25.9 -> bound 44; without
+# the knee rule, knee_weight=0: 31.0, 14.1, 31.8, 37.0, 25.7); mean pose 71.9 on every seed (ratio of
+# means 0.32).  With a straight-legged rest pose the legs' depth signs are less determined (and
+# the knee rule takes the human bend direction): before the knee rule KCS 22.0-63.6 mm (mean
+# 46.2) against a mean pose of 76.6 mm.
 @pytest.mark.parametrize("seed", SEEDS)
 def test_kcs_quadruped_below_bound(seed):
     _, rec, kcs, _ = _chain_run("quad", seed)

@@ -451,3 +451,22 @@ def test_joint_map_missing_names_the_joints_a_source_lacks():
         mask = convert(np.zeros((1, n, 2)), src, "h36m17")[1][0]
         assert jm.missing == tuple(j for j, v in zip(get_skeleton("h36m17").joints, mask) if v == 0)
     assert get_joint_map("mpii16", "h36m17").missing == ("Spine",)
+
+
+@pytest.mark.parametrize("name, knees", [
+    ("h36m17", [("RHip", "RKnee", "RFoot"), ("LHip", "LKnee", "LFoot")]),
+    ("h36m32", [("RightUpLeg", "RightLeg", "RightFoot"), ("LeftUpLeg", "LeftLeg", "LeftFoot")]),
+    ("mpii16", [("RHip", "RKnee", "RAnkle"), ("LHip", "LKnee", "LAnkle")]),
+    ("coco17", [("left_hip", "left_knee", "left_ankle"), ("right_hip", "right_knee", "right_ankle")]),
+    ("cmu31", [("LeftHip", "LeftKnee", "LeftAnkle"), ("RightHip", "RightKnee", "RightAnkle")]),
+])
+def test_knee_bones_name_thigh_and_shin(name, knees):
+    sk = get_skeleton(name)
+    got = [(sk.joints[sk.bones[t][0]], sk.joints[sk.bones[t][1]], sk.joints[sk.bones[s][1]]) for t, s in sk.knee_bones]
+    assert got == knees
+    assert all(sk.bones[t][1] == sk.bones[s][0] for t, s in sk.knee_bones)
+
+
+def test_a_chain_without_knee_names_has_no_knee_bones():
+    sk = Skeleton("chain", ("a", "b", "c"), (-1, 0, 1))
+    assert sk.knee_bones == ()

@@ -330,7 +330,7 @@ def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L
     backwards: ``weight`` x the mean squared depth once ``h < -margin``, ramping in from ``h = 0``
     (a sign disagreement costs ``prior`` x that).  A straight knee costs nothing: penalising
     ``h < 0.1`` instead made the synthetic trotting quadruped of the tests, whose knees straighten
-    in every stride, worse (27.9 -> 34.0 mm over 5 seeds; 23.2 with this rule).  ``knees`` rows
+    in every stride, worse (27.9 -> 34.0 mm over 5 seeds; 23.0 with this rule).  ``knees`` rows
     are ``(thigh, shin, direction)`` (:func:`knee_hinges`; -1 flips ``h`` for a knee that bends
     the other way); the hip axis is taken from the pose of the signs ``sg``.  Measured (walk35,
     every 3rd walk, path 0, PA-MPJPE): 28.8 mm with the per-bone signs, 21.5 with this, 14.3 with
@@ -344,29 +344,33 @@ def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L
     X = (skeleton.D[:tree].T @ np.concatenate([bxy, (sg * a)[..., None]], -1))          # (T, J, 3)
     h = X[:, hips[0]] - X[:, hips[1]]
     h = h / (np.linalg.norm(h, axis=-1, keepdims=True) + 1e-12)
+    th, sh, direction = knees[:, 0], knees[:, 1], knees[:, 2].astype(np.float64)        # (k,)
+    idx = np.stack([th, sh], 1)                                                          # (k, 2)
+    ak = a[:, idx]                                                                       # (T, k, 2)
+    zs = _COMBOS[None, None] * ak[:, :, None]                                            # (T, k, 4, 2)
+    u = np.concatenate([np.broadcast_to(bxy[:, th, None], (T, len(th), 4, 2)), zs[..., 0:1]], -1)
+    v = np.concatenate([np.broadcast_to(bxy[:, sh, None], (T, len(th), 4, 2)), zs[..., 1:2]], -1)
+    bend = direction[:, None] * (np.cross(u, v) * h[:, None, None]).sum(-1) / np.maximum(L[th] * L[sh], 1e-12)[:, None]
+    w = prior * np.maximum((ak ** 2).mean(0), 1e-12)                                     # (k, 2)
+    unary = ((np.where(z[:, idx] >= 0, 1.0, -1.0)[:, :, None] * _COMBOS[None, None] < 0) * w[:, None]).sum(-1)
+    unary = unary + weight * (ak ** 2).mean((0, 2))[:, None] * np.clip(-bend / margin, 0.0, 1.0)   # (T, k, 4)
+    # transition costs of every frame at once: state (c_{t-2}, c_{t-1}) -> c_t, (T-2, k, 4, 4, 4)
+    d = zs[2:, :, None, None] - 2 * zs[1:-1, :, None, :, None] + zs[:-2, :, :, None, None]
+    step = (d ** 2).sum(-1) + unary[2:, :, None, None]
+    cost = unary[0][:, :, None] + unary[1][:, None, :]                                   # (k, 4, 4)
+    back = np.zeros((T, len(th), 4, 4), dtype=np.int8)
+    for t in range(2, T):
+        tot = cost[..., None] + step[t - 2]                                              # (k, i, j, l)
+        back[t] = tot.argmin(1)
+        cost = tot.min(1)
+    kk = np.arange(len(th))
+    c = np.zeros((T, len(th)), dtype=np.int64)
+    f = cost.reshape(len(th), -1).argmin(1)
+    c[T - 2], c[T - 1] = f // 4, f % 4
+    for t in range(T - 1, 1, -1):
+        c[t - 2] = back[t][kk, c[t - 1], c[t]]
     out = sg.copy()
-    for thigh, shin, direction in knees:
-        idx = [thigh, shin]
-        u = np.concatenate([np.repeat(bxy[:, None, thigh], 4, 1), (_COMBOS[:, 0] * a[:, thigh, None])[..., None]], -1)
-        v = np.concatenate([np.repeat(bxy[:, None, shin], 4, 1), (_COMBOS[:, 1] * a[:, shin, None])[..., None]], -1)
-        bend = direction * (np.cross(u, v) * h[:, None]).sum(-1) / max(float(L[thigh] * L[shin]), 1e-12)   # (T, 4)
-        w = prior * np.maximum((a[:, idx] ** 2).mean(0), 1e-12)                               # (2,)
-        unary = ((np.where(z[:, None, idx] >= 0, 1.0, -1.0) * _COMBOS[None] < 0) * w).sum(-1)
-        unary = unary + weight * float((a[:, idx] ** 2).mean()) * np.clip(-bend / margin, 0.0, 1.0)
-        zs = _COMBOS[None] * a[:, None, idx]                                                  # (T, 4, 2)
-        cost = unary[0][:, None] + unary[1][None, :]                                          # (c_{t-1}, c_t)
-        back = np.zeros((T, 4, 4), dtype=np.int8)
-        for t in range(2, T):
-            d = zs[t][None, None] - 2 * zs[t - 1][None, :, None] + zs[t - 2][:, None, None]    # (i, j, k, 2)
-            tot = cost[:, :, None] + (d ** 2).sum(-1) + unary[t][None, None]
-            back[t] = tot.argmin(0)
-            cost = tot.min(0)
-        c = np.zeros(T, dtype=np.int64)
-        f = int(cost.argmin())
-        c[T - 2], c[T - 1] = f // 4, f % 4
-        for t in range(T - 1, 1, -1):
-            c[t - 2] = back[t][c[t - 1], c[t]]
-        out[:, idx] = _COMBOS[c]
+    out[:, idx] = _COMBOS[c]
     return out
 
 

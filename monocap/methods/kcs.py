@@ -116,8 +116,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     """
     t_start = time.perf_counter()
     # a joint never observed keeps the initial pose's bone direction, its depth and length set by the
-    # bone step like any other (measured: walk35 seed 0 without Spine 29.8 mm on the other 16 joints,
-    # 29.9 with it)
+    # bone step like any other (measured: the demo walk, seed 0, without Spine 21.5 mm on the other 16
+    # joints, 21.1 with it; before the knee rule 29.8 and 29.9)
     W, m = check_observations(keypoints_2d, skeleton, confidence, allow_unobserved=True)
     T, J, _ = W.shape
     if initial_pose is None:

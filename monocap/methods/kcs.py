@@ -131,7 +131,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             raise InputError(f"initial_pose: expected a finite ({J}, 3) array, got {X0.shape}")
     root = skeleton.root
     X0 = X0 - X0[root]
-    knees = knee_hinges(skeleton, X0)
+    knees, hips = knee_hinges(skeleton, X0), _hip_axis_joints(skeleton)
     nt = skeleton.num_tree_bones
     C = skeleton.C[:, :nt]              # (J, b) Eq. 4.35, tree bones
     Dm = skeleton.D[:nt]                # (b, J) Eq. 4.36: bones -> root-relative joints
@@ -204,8 +204,10 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             # (perspective, Human3.6M's cameras) enforcing the legs' signs made bench kcs worse
             # (Human3.6M mean 85.5 -> 94.1 mm), and so did the true signs (8 sequences x 2 cameras:
             # 84.5 -> 93.2)
-            X = _bone_step(X, K, s_t, skeleton, both, Wn, slack, sign_prior, obs_weight, sigma_len,
-                           knees if regime == "constant" else None, knee_weight)
+            knee_arg = ((knees, hips) if regime == "constant" and hips is not None and len(knees) and knee_weight > 0
+                        else None)
+            X = _bone_step(X, K, s_t, skeleton, both, Wn, slack, sign_prior, obs_weight, sigma_len, knee_arg,
+                           knee_weight)
         history.append(reprojection_rms(Wn, m, X, K, tr) * spread)
 
         # ---- camera step (Eq. 4.50-4.53)
@@ -316,7 +318,7 @@ def knee_hinges(skeleton: Skeleton, pose: np.ndarray) -> np.ndarray:
 
 
 def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L: np.ndarray,
-                skeleton: Skeleton, knees: np.ndarray, prior: float, weight: float = 1.0,
+                skeleton: Skeleton, knees: np.ndarray, hips: tuple[int, int], prior: float, weight: float = 1.0,
                 margin: float = 0.1) -> np.ndarray:
     """Depth signs of each leg's (thigh, shin) chosen jointly: a knee does not bend backwards.
 
@@ -332,17 +334,17 @@ def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L
     ``h < 0.1`` instead made the synthetic trotting quadruped of the tests, whose knees straighten
     in every stride, worse (27.9 -> 34.0 mm over 5 seeds; 23.0 with this rule).  ``knees`` rows
     are ``(thigh, shin, direction)`` (:func:`knee_hinges`; -1 flips ``h`` for a knee that bends
-    the other way); the hip axis is taken from the pose of the signs ``sg``.  Measured (walk35,
+    the other way); the hip axis, from the ``hips`` joints (:func:`_hip_axis_joints`), is taken from the
+    pose of the signs ``sg``.  Measured (walk35,
     every 3rd walk, path 0, PA-MPJPE): 28.8 mm with the per-bone signs, 21.5 with this, 14.3 with
     the true signs; at 5 % noise 41.0 -> 37.4.
     """
-    hips = _hip_axis_joints(skeleton)
     T = len(a)
-    if hips is None or T < 3:
+    if T < 3:
         return sg
-    tree = len(a[0])
-    X = (skeleton.D[:tree].T @ np.concatenate([bxy, (sg * a)[..., None]], -1))          # (T, J, 3)
-    h = X[:, hips[0]] - X[:, hips[1]]
+    # left hip - right hip of the pose of the signs sg: the two rows of X = D^T B (Eq. 4.36)
+    dh = skeleton.D[:a.shape[1], hips[0]] - skeleton.D[:a.shape[1], hips[1]]                  # (b,)
+    h = np.einsum("b,tbc->tc", dh, np.concatenate([bxy, (sg * a)[..., None]], -1))
     h = h / (np.linalg.norm(h, axis=-1, keepdims=True) + 1e-12)
     th, sh, direction = knees[:, 0], knees[:, 1], knees[:, 2].astype(np.float64)        # (k,)
     idx = np.stack([th, sh], 1)                                                          # (k, 2)
@@ -375,7 +377,8 @@ def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L
 
 
 def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: float, obs_weight: float,
-               sigma_len: float = 0.0, knees: np.ndarray | None = None, knee_weight: float = 1.0):
+               sigma_len: float = 0.0, knees: tuple[np.ndarray, tuple[int, int]] | None = None,
+               knee_weight: float = 1.0):
     """Move every tree bone along its camera's viewing axis towards its sequence length (Prop. 1).
 
     In each frame's camera frame (rows r1, r2, r3 = r1 x r2; ``X`` in world units, ``s`` the
@@ -387,8 +390,8 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     ``l`` is the median current 3D length, raised to the 90th percentile of the observed
     image-plane lengths (a projection only shortens a bone), each corrected for the noise
     ``sigma_len`` (2D noise in the units of ``X``): ``sqrt(|b_xy|^2 - 4 sigma_len^2)``.  With
-    ``knees`` (:func:`knee_hinges`) and ``knee_weight > 0``, the signs of each leg's thigh and shin are
-    chosen together (:func:`_knee_signs`).
+    ``knees`` = (:func:`knee_hinges` rows, the hip joints), the signs of each leg's thigh and shin are
+    chosen together (:func:`_knee_signs`, weight ``knee_weight``).
     """
     R = camera_rotation(K)                               # (T, 3, 3)
     Xc = X @ np.swapaxes(R, 1, 2)                        # camera-frame poses
@@ -407,16 +410,16 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     z = b3[..., 2]
     a = np.sqrt(np.maximum(L ** 2 - lxy2, 0.0))
     sg = _smooth_signs(a, z, sign_prior)
-    if knees is not None and len(knees) and knee_weight > 0:
-        sg = _knee_signs(sg, a, bxy, z, L, skeleton, knees, sign_prior, knee_weight)
+    if knees is not None:
+        sg = _knee_signs(sg, a, bxy, z, L, skeleton, knees[0], knees[1], sign_prior, knee_weight)
     dz = sg * a
     # the legs' pull towards the current depth keeps the chosen sign: towards -z it would undo the
     # knee decision wherever a bone is near the image plane.  (Measured on walk35, every 3rd walk,
     # path 0: the true signs with the sign kept on every bone give 14.3 mm, without it 28.7; but
     # keeping the per-bone Viterbi signs of the other bones costs at 5 % noise, 41.0 -> 62.1 mm.)
     zt = z.copy()
-    if knees is not None and len(knees) and knee_weight > 0:
-        legs = knees[:, :2].ravel()
+    if knees is not None:
+        legs = knees[0][:, :2].ravel()
         zt[:, legs] = np.abs(z[:, legs]) * sg[:, legs]
     for _ in range(8 if slack > 0 else 0):
         r = np.sqrt(lxy2 + dz ** 2) + 1e-12

@@ -225,16 +225,16 @@ def smooth(x: ArrayLike, fps: float, name: str, mask: ArrayLike | None = None, *
 #: poses after the temporal refinement of :mod:`monocap.refine`.  Windows and widths in frames were
 #: tuned at 10 Hz and are kept as durations (``*_s``, seconds) so that they scale with ``fps``.
 TUNED: dict[str, dict[str, dict[str, float]]] = {
-    "3d": {"one-euro": {"cutoff": 2.0, "beta": 0.3, "d_cutoff": 1.0},
+    "3d": {"one-euro": {"cutoff": 3.0, "beta": 0.0, "d_cutoff": 1.0},
            "savgol": {"window_s": 0.5, "order": 1},
            "butterworth": {"cutoff": 1.0, "order": 2},
            "gaussian": {"sigma_s": 0.15}},
     "3d refined": {"one-euro": {"cutoff": 4.0, "beta": 10.0, "d_cutoff": 1.0},
                    "savgol": {"window_s": 0.3, "order": 1},
-                   "butterworth": {"cutoff": 4.0, "order": 2},
+                   "butterworth": {"cutoff": 2.0, "order": 2},
                    "gaussian": {"sigma_s": 0.125}},
-    "2d": {"one-euro": {"cutoff": 4.0, "beta": 0.0, "d_cutoff": 1.0},
-           "savgol": {"window_s": 0.5, "order": 1},
+    "2d": {"one-euro": {"cutoff": 2.0, "beta": 10.0, "d_cutoff": 1.0},
+           "savgol": {"window_s": 0.9, "order": 3},
            "butterworth": {"cutoff": 1.5, "order": 2},
            "gaussian": {"sigma_s": 0.1}},
 }

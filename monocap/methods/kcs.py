@@ -116,8 +116,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     """
     t_start = time.perf_counter()
     # a joint never observed keeps the initial pose's bone direction, its depth and length set by the
-    # bone step like any other (measured: the demo walk, seed 0, without Spine 21.5 mm on the other 16
-    # joints, 21.1 with it; before the knee rule 29.8 and 29.9)
+    # bone step like any other (measured: the demo walk, seed 0, without Spine 20.6 mm on the other 16
+    # joints, 17.3 with it; before the seen-length rule 21.5 and 21.1, before the knee rule 29.8 and 29.9)
     W, m = check_observations(keypoints_2d, skeleton, confidence, allow_unobserved=True)
     T, J, _ = W.shape
     if initial_pose is None:
@@ -387,9 +387,11 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     the estimated noise) and gets the depth ``z`` minimising
     ``(sqrt(|b_xy|^2 + z^2) - l)^2 + slack (z - z_cur)^2`` (a few vectorised Gauss-Newton steps from
     ``sign * sqrt(l^2 - |b_xy|^2)``, the sign from :func:`_smooth_signs`).  The sequence length
-    ``l`` is the median current 3D length, raised to the 90th percentile of the observed
-    image-plane lengths (a projection only shortens a bone), each corrected for the noise
-    ``sigma_len`` (2D noise in the units of ``X``): ``sqrt(|b_xy|^2 - 4 sigma_len^2)``.  With
+    ``l`` of a bone seen near its full length in the image (95th percentile of its observed
+    image-plane lengths at least 0.8 x its median current 3D length) is that percentile, at most
+    1.03 x the median; otherwise it is the median, raised to the 90th percentile (a projection only
+    shortens a bone).  Image-plane lengths are corrected for the noise ``sigma_len`` (2D noise in
+    the units of ``X``): ``sqrt(|b_xy|^2 - 4 sigma_len^2)``.  With
     ``knees`` = (:func:`knee_hinges` rows, the hip joints), the signs of each leg's thigh and shin are
     chosen together (:func:`_knee_signs`, weight ``knee_weight``).
     """
@@ -405,8 +407,16 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)          # a bone never seen: no percentile (NaN)
         # noise lengthens a projected bone: E|b + n|^2 = |b|^2 + 4 sigma^2 (two joints, two coordinates)
-        q90 = np.nanpercentile(np.where(both, np.sqrt(np.maximum(lxy2 - 4 * sigma_len ** 2, 0.0)), np.nan), 90, axis=0)
-    L = np.maximum(np.median(np.linalg.norm(b3, axis=-1), axis=0), np.nan_to_num(q90, nan=0.0))
+        q90, q95 = np.nanpercentile(np.where(both, np.sqrt(np.maximum(lxy2 - 4 * sigma_len ** 2, 0.0)), np.nan),
+                                    [90, 95], axis=0)
+    med3 = np.median(np.linalg.norm(b3, axis=-1), axis=0)
+    # a bone that lies (nearly) in the image plane in some frames shows its length there: its image
+    # length's 95th percentile, kept within [0.8, 1.03] x the current 3D median, is a better length than
+    # that median, which depth errors lengthen (3 % too long leaves a depth of at least 0.25 x the length,
+    # so the bone cannot cross the image plane and its depth sign goes wrong).  A bone that never does
+    # (pointing at the camera throughout) keeps max(median, 90th percentile).
+    q95 = np.nan_to_num(q95, nan=0.0)
+    L = np.where(q95 >= 0.9 * med3, np.minimum(q95, 1.03 * med3), np.maximum(med3, np.nan_to_num(q90, nan=0.0)))
     z = b3[..., 2]
     a = np.sqrt(np.maximum(L ** 2 - lxy2, 0.0))
     sg = _smooth_signs(a, z, sign_prior)

@@ -388,7 +388,7 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     ``(sqrt(|b_xy|^2 + z^2) - l)^2 + slack (z - z_cur)^2`` (a few vectorised Gauss-Newton steps from
     ``sign * sqrt(l^2 - |b_xy|^2)``, the sign from :func:`_smooth_signs`).  The sequence length
     ``l`` of a bone seen near its full length in the image (95th percentile of its observed
-    image-plane lengths at least 0.8 x its median current 3D length) is that percentile, at most
+    image-plane lengths at least 0.9 x its median current 3D length) is that percentile, at most
     1.03 x the median; otherwise it is the median, raised to the 90th percentile (a projection only
     shortens a bone).  Image-plane lengths are corrected for the noise ``sigma_len`` (2D noise in
     the units of ``X``): ``sqrt(|b_xy|^2 - 4 sigma_len^2)``.  With
@@ -411,10 +411,11 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
                                     [90, 95], axis=0)
     med3 = np.median(np.linalg.norm(b3, axis=-1), axis=0)
     # a bone that lies (nearly) in the image plane in some frames shows its length there: its image
-    # length's 95th percentile, kept within [0.8, 1.03] x the current 3D median, is a better length than
-    # that median, which depth errors lengthen (3 % too long leaves a depth of at least 0.25 x the length,
-    # so the bone cannot cross the image plane and its depth sign goes wrong).  A bone that never does
-    # (pointing at the camera throughout) keeps max(median, 90th percentile).
+    # length's 95th percentile, where that is at least 0.9 x the current 3D median (capped at 1.03 x),
+    # is a better length than that median, which depth errors bias (3 % too long leaves a depth of at
+    # least 0.25 x the length, so the bone cannot cross the image plane and its depth sign goes wrong;
+    # 0.8 instead of 0.9 broke the test quadruped: 23.0 -> 39.3 mm).  A bone that never does (pointing
+    # at the camera throughout) keeps max(median, 90th percentile).
     q95 = np.nan_to_num(q95, nan=0.0)
     L = np.where(q95 >= 0.9 * med3, np.minimum(q95, 1.03 * med3), np.maximum(med3, np.nan_to_num(q90, nan=0.0)))
     z = b3[..., 2]

@@ -352,7 +352,8 @@ def test_quadruped_motion_is_a_rigid_tree_with_symmetric_legs():
 
 # measured, seeds 0..4: KCS 23.0, 15.7, 24.4, 35.4, 31.1 (mean 25.9; worst 35.4 -> bound 44; before the
 # seen-length rule of the bone step 25.9, 16.1, 24.3, 25.2, 23.6, mean 23.0; without the knee rule,
-# knee_weight=0, then 31.0, 14.1, 31.8, 37.0, 25.7); mean pose 71.9 on every seed (ratio of means 0.36).  With a straight-legged rest pose the legs' depth signs are less determined (and
+# knee_weight=0, then 31.0, 14.1, 31.8, 37.0, 25.7); mean pose 71.9 on every seed (ratio of means
+# 0.36).  With a straight-legged rest pose the legs' depth signs are less determined (and
 # the knee rule takes the human bend direction): before the knee rule KCS 22.0-63.6 mm (mean
 # 46.2) against a mean pose of 76.6 mm.
 @pytest.mark.parametrize("seed", SEEDS)

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..cliargs import OneLineParser, non_negative_count
 from ..geometry import rotation_2d
+from ..methods.base import Reconstruction
 from ..metrics import mpjpe, pa_mpjpe, pck3d, symmetry_error
 from ..skeleton import get_skeleton
 from .common import machine_line, print_table, require_data
@@ -29,6 +30,8 @@ _SHORT = ("Dir.", "Disc.", "Eat", "Greet", "Phone", "Photo", "Pose", "Purch.", "
 #: Thesis Tables 5.1/5.2/5.6 per action; Table 5.3 (mean, median, PCK3D) and the symmetry columns of
 #: Tables 5.5/5.6 (mean, std, max).
 THESIS, THESIS_53, THESIS_SYM = TABLE_5_1_5_2_5_6, TABLE_5_3, TABLE_5_5_5_6_SYMMETRY
+#: The row of the shipped SH model after ``monocap lift``'s single-image fit to the 2D (its default for photos).
+FIT_LABEL = "monocap RepNet (SH) + fit to 2D"
 #: S9 sequences whose ground truth is misaligned with the video (h36m/README.md).
 BAD_S9 = ("Greeting", "SittingDown 1", "Waiting 1")
 
@@ -61,16 +64,31 @@ def _per_action(ts: _TestSet, per_frame: np.ndarray) -> dict:
     return out
 
 
-def _evaluate(ts: _TestSet, lifter, W, m) -> dict:
-    X, K, _, _ = lifter.lift(W, m)
+def _scores(ts: _TestSet, X: np.ndarray, Xc: np.ndarray) -> dict:
+    """PA-MPJPE, Protocol-I MPJPE (camera-frame poses ``Xc``), symmetry and PCK3D of root-relative poses ``X``."""
     ej = ts.eval_joints
-    pa = pa_mpjpe(X[:, ej], ts.gt[:, ej])
-    Xc = lifter.poses_camera_frame(X, K)
-    p1 = mpjpe(Xc[:, ej], ts.gt[:, ej], root=None)
-    sym = symmetry_error(X, ts.skeleton)
-    return {"pa": pa, "p1": p1, "sym": sym, "pa17": pa_mpjpe(X, ts.gt), "X": X,
+    return {"pa": pa_mpjpe(X[:, ej], ts.gt[:, ej]), "p1": mpjpe(Xc[:, ej], ts.gt[:, ej], root=None),
+            "sym": symmetry_error(X, ts.skeleton), "pck": pck3d(X[:, ej], ts.gt[:, ej])}
+
+
+def _evaluate(ts: _TestSet, lifter, W, m) -> dict:
+    X, K, centre, scale = lifter.lift(W, m)
+    ej = ts.eval_joints
+    return {**_scores(ts, X, lifter.poses_camera_frame(X, K)), "pa17": pa_mpjpe(X, ts.gt), "X": X,
             "pa_refl": pa_mpjpe(X[:, ej], ts.gt[:, ej], allow_reflection=True),
-            "pck": pck3d(X[:, ej], ts.gt[:, ej])}
+            "lift": Reconstruction(X, K * scale[:, None, None], centre, lifter.skeleton, {})}
+
+
+def _evaluate_fit(ts: _TestSet, res: dict, W, m) -> dict:
+    """:func:`_scores` of an :func:`_evaluate` result's poses after the single-image fit to their own 2D
+    (:func:`monocap.repnet.fit2d.fit_reconstruction`, what ``monocap lift`` does to photos by default)."""
+    from ..repnet.fit2d import fit_reconstruction
+    t0 = time.perf_counter()
+    rec = fit_reconstruction(res["lift"], W, m)
+    dt = time.perf_counter() - t0
+    r = ts.skeleton.root
+    Xc = rec.poses_camera
+    return {**_scores(ts, rec.poses_3d - rec.poses_3d[:, r:r + 1], Xc - Xc[:, r:r + 1]), "seconds": dt}
 
 
 def _row(label, res: dict, actions) -> list:
@@ -106,6 +124,7 @@ def run(argv: list[str] | None = None) -> int:
     sh = load_lifter(args.model or default_model_path())
     print(f"model (SH): {sh.path}")
     res_sh = _evaluate(ts, sh, ts.sh2d, ts.shm)
+    res_fit = _evaluate_fit(ts, res_sh, ts.sh2d, ts.shm)
     res_gt = res_nokcs = None
     gt = None
     if args.model_gt:
@@ -122,6 +141,7 @@ def run(argv: list[str] | None = None) -> int:
     if res_nokcs:
         rows += [_row("thesis RepNet-noKCS", THESIS["5.2 RepNet-noKCS"], acts),
                  _row("monocap RepNet-noKCS (SH)", _per_action(ts, res_nokcs["pa"]), acts)]
+    rows.append(_row(FIT_LABEL, _per_action(ts, res_fit["pa"]), acts))
     rows.append(_row("monocap SH model, GT 2D input", _per_action(ts, _evaluate(ts, sh, ts.gt2d, None)["pa"]), acts))
     if res_gt:
         rows += [_row("thesis RepNet+2DGT", THESIS["5.2 RepNet+2DGT"], acts),
@@ -131,15 +151,19 @@ def run(argv: list[str] | None = None) -> int:
         rows.append(_row("monocap RepNet+2DGT, reflections allowed*", _per_action(ts, res_gt["pa_refl"]), acts))
     print_table("Table 5.2: Protocol II (PA-MPJPE, mm)", hdr, rows)
     print("* Procrustes may also reflect (as the author's released evaluation code does); every other row uses "
-          "proper rotations only (PROTOCOLS.md). The gap is the share of depth-mirrored outputs.\n")
-    rows = [_row("thesis RepNet", THESIS["5.1 RepNet"], acts), _row("monocap RepNet (SH)", _per_action(ts, res_sh["p1"]), acts)]
+          "proper rotations only (PROTOCOLS.md). The gap is the share of depth-mirrored outputs.")
+    print(f"{FIT_LABEL}: each frame's pose refined towards its own SH 2D with left/right-symmetric bone lengths "
+          f"(monocap.repnet.fit2d; {1000 * res_fit['seconds'] / n:.2f} ms per frame, batched).\n")
+    rows = [_row("thesis RepNet", THESIS["5.1 RepNet"], acts), _row("monocap RepNet (SH)", _per_action(ts, res_sh["p1"]), acts),
+            _row(FIT_LABEL, _per_action(ts, res_fit["p1"]), acts)]
     if res_gt:
         rows += [_row("thesis RepNet+2DGT", THESIS["5.1 RepNet+2DGT"], acts),
                  _row("monocap RepNet+2DGT", _per_action(ts, res_gt["p1"]), acts)]
     print_table("Table 5.1: Protocol I (MPJPE, mm; rotation from the estimated camera, no alignment)",
                 ["Protocol-I (MPJPE mm)"] + short + ["Avg."], rows)
     rows = []
-    for label, res, key in (("RepNet (SH)", res_sh, "SH"), ("RepNet+2DGT", res_gt, "GT")):
+    for label, res, key in (("RepNet (SH)", res_sh, "SH"), ("RepNet (SH) + fit to 2D", res_fit, "SH"),
+                            ("RepNet+2DGT", res_gt, "GT")):
         if res is None:
             continue
         th = THESIS_53[key]
@@ -148,7 +172,8 @@ def run(argv: list[str] | None = None) -> int:
     print_table("Table 5.3: mean / median PA-MPJPE (mm) and PCK3D@150 (%)",
                 ["", "thesis mean", "mean", "thesis median", "median", "thesis PCK3D", "PCK3D"], rows)
     rows = []
-    for label, res, key in (("H36M KCS (SH)", res_sh, "KCS"), ("H36M noKCS (SH)", res_nokcs, "noKCS"),
+    for label, res, key in (("H36M KCS (SH)", res_sh, "KCS"), ("H36M KCS (SH) + fit to 2D", res_fit, "KCS"),
+                            ("H36M noKCS (SH)", res_nokcs, "noKCS"),
                             ("H36M KCS (GT 2D)", res_gt, "GT")):
         if res is None:
             continue

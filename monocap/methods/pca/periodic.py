@@ -15,11 +15,18 @@ from ...errors import InputError
 from ...options import count, non_negative, option
 from ...skeleton import Skeleton
 from ..base import Reconstruction, single_blas_thread, unobserved_joints
-from ..common import alternate, image_translations
+from ..common import alternate, estimate_noise_px, image_translations
 from .reconstruct import (BASIS_HELP, BoneLengths, LinearResidual, alternate_per_frame, check_basis_args,
                           prepare)
 
 __all__ = ["PCAPeriodicOptions", "reconstruct_pca_periodic", "periodic_init", "periodic_coefficients"]
+
+
+#: Default ``noise_gamma`` of :func:`reconstruct_pca_periodic`, chosen on other subjects' walks (24 CMU
+#: subjects, one walk each, leave-one-subject-out k=6 bases, camera paths 0 and 1; never subject 35):
+#: PA-MPJPE at 20 % noise 50.34 -> 48.75 mm (0.15 / 0.3 / 0.5 / 0.85 / 1.5: 51.12 / 49.87 / 50.26 / 48.96 /
+#: 49.08), at 10 % 46.94 -> 46.62, clean unchanged (45.83; the estimated noise is ~0.001 of the spread).
+NOISE_GAMMA = 1.0
 
 
 @dataclass(frozen=True)
@@ -30,7 +37,8 @@ class PCAPeriodicOptions:
     offset: bool = option(False, "also fit a constant per coefficient")
     iterations: int = option(20, "camera/coefficient alternations, at most", type=count)
     gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
-
+    noise_gamma: float = option(NOISE_GAMMA, "added to --gamma per unit of the estimated 2D noise (relative to the 2D spread)",
+                                type=non_negative)
 
 
 def periodic_coefficients(alpha, omega, phi, frames: int | np.ndarray) -> np.ndarray:
@@ -99,7 +107,7 @@ def _periodic_fit(lin: LinearResidual, x0: np.ndarray, tc: np.ndarray, k: int, o
 @single_blas_thread
 def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                               basis: _basis.PoseBasis | str | None = None, gamma: float = 0.0, k: int | None = None,
-                              iterations: int = 20,
+                              iterations: int = 20, noise_gamma: float = NOISE_GAMMA,
                               tol: float = 1e-3, offset: bool = False, init_beta: float = 3.0,
                               init_iterations: int = 3, omega_max: float = np.pi / 2, verbose: bool = False) -> Reconstruction:
     """Reconstruct a periodic 3D motion (walk, run) from 2D keypoints: every basis coefficient is
@@ -109,6 +117,9 @@ def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confi
     Args:
         keypoints_2d, skeleton, confidence, basis, gamma, k, iterations, tol: as
             :func:`reconstruct_pca`.
+        noise_gamma: added to ``gamma`` per unit of the estimated 2D noise (std relative to the 2D
+            spread, :func:`~monocap.methods.common.estimate_noise_px`): noisy input gets smoother
+            cameras, clean input (noise ~0.002 of the spread) none; 0 = ``gamma`` as given.
         offset: also fit a constant per coefficient (``4 k`` unknowns; not in the thesis: lets a
             person whose mean pose differs from the basis mean be fitted).
         init_beta, init_iterations: ``beta`` and alternations of the short non-periodic run
@@ -128,10 +139,12 @@ def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confi
     if T < 4:
         raise InputError(f"keypoints_2d: {T} frames; the periodic model needs at least 4")
     tc = np.arange(T) - (T - 1) / 2.0
+    noise = estimate_noise_px(W, m)                      # W is normalised: noise relative to the 2D spread
+    gamma_used = float(gamma + noise_gamma * noise)
     # initial cameras and alpha, omega, phi: a short non-periodic run (mean-pose start, Sec. 4.1.5),
     # then one sinusoid fitted to each coefficient track (periodic_init)
-    theta0, K, history, _ = alternate_per_frame(W, m, basis, BoneLengths(basis, skeleton, False), init_beta, gamma,
-                                          init_iterations, tol, spread)
+    theta0, K, history, _ = alternate_per_frame(W, m, basis, BoneLengths(basis, skeleton, False), init_beta,
+                                                gamma_used, init_iterations, tol, spread)
     n_init = len(history)
     a, c, om = periodic_init(theta0, omega_max=omega_max)
     x = np.concatenate([a, c, om] + ([theta0.mean(0)] if offset else []))
@@ -146,7 +159,7 @@ def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confi
         theta = x[:k] * np.sin(ph) + x[k:2 * k] * np.cos(ph) + (x[3 * k:] if offset else 0.0)
         return basis.poses(theta)
 
-    X, K, steps = alternate(W, m, K, periodic_step, gamma=gamma, iterations=iterations, tol=tol, spread=spread,
+    X, K, steps = alternate(W, m, K, periodic_step, gamma=gamma_used, iterations=iterations, tol=tol, spread=spread,
                             label="pca-periodic", verbose=verbose)
     history += steps
     it = len(objective)
@@ -163,9 +176,9 @@ def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confi
             "iterations": it,
             "alpha": alpha.tolist(), "omega": om.tolist(), "phi": phi.tolist(),
             "offset": (x[3 * k:] if offset else np.zeros(k)).tolist(), "coefficients": theta.tolist(),
-            "runtime_s": time.perf_counter() - t_start,
+            "runtime_s": time.perf_counter() - t_start, "noise_px": noise * spread, "gamma": gamma_used,
             "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
-            "options": {"gamma": gamma, "iterations": iterations, "tol": tol, "offset": offset,
+            "options": {"gamma": gamma, "noise_gamma": noise_gamma, "iterations": iterations, "tol": tol, "offset": offset,
                         "init_beta": init_beta, "init_iterations": init_iterations,
                         "omega_max": omega_max, "k": k}}
     return Reconstruction(poses_3d=X, cameras=K * spread, translations=t * spread + mu, skeleton=skeleton,

@@ -131,6 +131,23 @@ def test_random_occlusion(method):
     assert max(errs) < 44.0
 
 
+def test_periodic_noise_gamma_smooths_cameras_on_noisy_input_only():
+    # the camera regulariser grows with the estimated 2D noise: ~0 on clean input, ~0.1 at 20 % noise.
+    # Measured on the demo walk at 20 % noise, seeds 0-4 (default / noise_gamma 0): 34.67 / 39.61,
+    # 36.77 / 36.98, 35.64 / 36.86, 32.88 / 34.59, 38.18 / 37.30 mm; means 35.63 / 37.07
+    P, sk = demo_walk()
+    clean = _run("pca-periodic", 0).diagnostics
+    assert clean["gamma"] < 0.01 and clean["options"]["noise_gamma"] == 1.0
+    on, off = [], []
+    for s in SEEDS:
+        obs = simulate_observations(P, sk, seed=s, noise_pct=20)
+        r = reconstruct_pca_periodic(obs.keypoints_2d, sk, obs.confidence, basis="walk")
+        assert 0.05 < r.diagnostics["gamma"] < 0.2
+        on.append(_err(r))
+        off.append(_err(reconstruct_pca_periodic(obs.keypoints_2d, sk, obs.confidence, basis="walk", noise_gamma=0.0)))
+    assert np.mean(on) < np.mean(off) - 0.7
+
+
 def test_diagnostics_and_output_shapes():
     rec = _run("pca", 0)
     d = rec.diagnostics

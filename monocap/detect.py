@@ -7,8 +7,16 @@ lite and heavy models are not in the wheel and would be downloaded.
 
 Landmarks come out in BlazePose's 33-point order (:data:`monocap.io.keypoints.BLAZEPOSE33_NAMES`),
 in pixels, with BlazePose's *visibility* (probability the landmark is visible, in [0, 1]) as
-confidence.  :func:`blazepose_to_coco17` picks the 17 COCO joints; landmarks with visibility below
-``min_confidence`` become missing (confidence 0), which the lifting methods treat as unobserved.
+confidence.  :func:`blazepose_to_coco17` picks the 17 COCO joints.  Visibility is the chance that a
+landmark is not occluded, not the accuracy of its position: BlazePose still places occluded and
+out-of-frame landmarks, and its own 3D uses them.  So by default every landmark is kept, with its
+visibility (at least :data:`MIN_KEPT_CONFIDENCE`) as confidence: the single-image lifters treat it
+as observed, the temporal refinement weights it by that confidence.  On the 358 LSP photos BlazePose
+detects, dropping the landmarks below visibility 0.2 (the default before 2026-12-17) and letting the
+lifter fill them in raised the label reprojection of ``monocap lift``'s default (RepNet + fit to the
+2D) from 0.144 to 0.157 torso lengths (thresholds 0 / 0.05 / 0.1 / 0.2: 0.1433 / 0.1457 / 0.1525 /
+0.1573 on the even-numbered photos, 0.1440 / 0.1473 / 0.1489 / 0.1564 on the odd-numbered ones).
+``min_confidence`` > 0 drops the landmarks below it (confidence 0: unobserved).
 """
 from __future__ import annotations
 
@@ -61,10 +69,18 @@ def _quiet_native_logs() -> None:
         pass
 
 
-def blazepose_to_coco17(landmarks: np.ndarray, visibility: np.ndarray, min_confidence: float = 0.2):
-    """``(..., 33, 2)`` px + ``(..., 33)`` visibility -> coco17 ``(..., 17, 2)``, ``(..., 17)``."""
+#: Confidence given to a kept landmark whose visibility is lower (0 would mean "missing").
+MIN_KEPT_CONFIDENCE = 1e-3
+
+
+def blazepose_to_coco17(landmarks: np.ndarray, visibility: np.ndarray, min_confidence: float = 0.0):
+    """``(..., 33, 2)`` px + ``(..., 33)`` visibility -> coco17 ``(..., 17, 2)``, ``(..., 17)``: the
+    confidence is the visibility, at least :data:`MIN_KEPT_CONFIDENCE`, and 0 (missing) where it is
+    below ``min_confidence`` or the landmark is not finite (module docstring)."""
     P, C = to_coco17(landmarks, visibility, BLAZEPOSE33_NAMES)
-    C = np.where(C >= min_confidence, C, 0.0)
+    C = np.nan_to_num(np.asarray(C, dtype=np.float64), nan=-1.0)
+    finite = np.isfinite(P).all(-1)
+    C = np.where((C >= min_confidence) & (C >= 0) & finite, np.maximum(C, MIN_KEPT_CONFIDENCE), 0.0)
     return np.where(C[..., None] > 0, P, 0.0), C
 
 

@@ -116,6 +116,24 @@ def test_lift_bad_inputs(tmp_path, capsys):
     assert "no frame with a person" in capsys.readouterr().err
 
 
+def test_blazepose_landmarks_are_kept_with_their_visibility_as_confidence():
+    # occluded landmarks (low visibility) are kept by default: the lifters use BlazePose's guess
+    # instead of inventing the joint; only a landmark that is not finite, or a caller's threshold, drops one
+    from monocap.detect import MIN_KEPT_CONFIDENCE, blazepose_to_coco17
+    from monocap.io.keypoints import BLAZEPOSE33_NAMES
+    rng = np.random.default_rng(0)
+    P33, V33 = rng.uniform(0, 200, (33, 2)), rng.uniform(0.3, 1.0, 33)
+    nose, lknee, rknee = (BLAZEPOSE33_NAMES.index(n) for n in ("nose", "left_knee", "right_knee"))
+    V33[lknee], V33[nose], V33[rknee] = 0.01, 0.0, 0.15
+    P33[rknee] = np.nan
+    P, C = blazepose_to_coco17(P33, V33)
+    assert C[13] == 0.01 and C[0] == MIN_KEPT_CONFIDENCE and np.allclose(P[13], P33[lknee])
+    assert C[14] == 0 and np.all(P[14] == 0)                       # not finite: missing
+    assert (C[[j for j in range(17) if j != 14]] > 0).all()
+    P, C = blazepose_to_coco17(P33, V33, min_confidence=0.2)       # the earlier default: drop below 0.2
+    assert C[13] == C[0] == 0 and np.all(P[13] == 0) and C[5] > 0.2
+
+
 @needs_detect
 def test_detector_on_a_real_photo():
     from monocap.detect import BlazePoseDetector, blazepose_to_coco17

@@ -62,6 +62,8 @@ def build_parser() -> OneLineParser:
     ap.add_argument("--panel", help="write a panel PNG of example photos (front / side view of every method); it "
                     "holds LSP photos (research-only): keep it outside the repository")
     ap.add_argument("--examples", type=count, default=8, help="photos in the panel (random, seed 0)")
+    ap.add_argument("--min-confidence", type=float, default=0.0, help="drop BlazePose landmarks below this "
+                    "visibility before lifting (0 = keep all, what monocap lift does; 0.2 = the default before 2026-12-17)")
     return ap
 
 
@@ -72,6 +74,8 @@ def run(argv: list[str] | None = None) -> int:
     from ..detect import BlazePoseDetector, blazepose_to_coco17
     ap = build_parser()
     args = ap.parse_args(argv)
+    if not 0.0 <= args.min_confidence <= 1.0:
+        ap.error(f"--min-confidence must be in [0, 1] (a BlazePose visibility), got {args.min_confidence}")
     cmd = command_line("lsp", argv)
     d = require_data("lsp")
     J = loadmat(d / "joints.mat")["joints"]             # (14, 3, N)
@@ -102,7 +106,7 @@ def run(argv: list[str] | None = None) -> int:
             P, _ = blazepose_to_lsp(P33, V33)
             ok = np.linalg.norm(P[:13] - lab[:13], axis=-1) <= 0.2 * torso
             hits += ok & scored
-            p, c = blazepose_to_coco17(P33, V33)
+            p, c = blazepose_to_coco17(P33, V33, args.min_confidence)
             coco.append(p)
             cocoC.append(c)
             world.append(det.last_world)
@@ -197,7 +201,7 @@ def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
         rep = label_reprojection(X, labels, sk)
         agree = 100 * (depth_order(X, sk) == ref).mean()
         out[label] = {"sym": sym, "rep": rep}
-        rows.append([label, float(np.nanmean(rep)), float(np.nanmedian(rep)), float(sym.mean()), float(np.median(sym)),
+        rows.append([label, f"{np.nanmean(rep):.4f}", f"{np.nanmedian(rep):.4f}", float(sym.mean()), float(np.median(sym)),
                      agree, 1000 * timing[label]])
     print_table(f"3D on the {len(W)} detected LSP photos (no 3D ground truth; poses scaled to one size)",
                 ["method", "label reprojection, torso lengths: mean", "median", "symmetry mm: mean", "median",

@@ -237,7 +237,7 @@ def build_parser() -> OneLineParser:
                     "docs/RESULTS_quick.json (the JSON beside --output); exit 1 on a changed or missing number")
     ap.add_argument("--tolerance", type=non_negative, default=0.0, help="--check: an absolute difference every "
                     "number may have on top of the built-in one (one unit in the last printed digit, or the "
-                    "section's relative tolerance, CHECK_REL_TOLERANCE: 2e-3 for Tables 4.1/4.2, else 1e-3)")
+                    "section's relative tolerance, CHECK_REL_TOLERANCE: 2e-3 for Tables 4.1/4.2, 5e-3 for the unseen-people and scaling sections, else 1e-3)")
     ap.add_argument("--skip-missing-data", action="store_true", help="exit 0 with a note when the shared data "
                     "folder is absent (for CI) instead of failing")
     ap.add_argument("-o", "--output", type=Path, help="report file (default docs/RESULTS.md, with --quick "

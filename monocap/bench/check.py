@@ -74,7 +74,11 @@ def cells_from_markdown(text: str) -> dict[Key, str]:
 #: rounding boundary (another BLAS build, another numpy) is not a change.  The iterative
 #: solvers of Table 4.1 / 4.2 (IRLS, L-BFGS, alternations) stop on tolerances, so their last
 #: digits can move with the linear-algebra library; networks run in float32.
-CHECK_REL_TOLERANCE: dict[str, float] = {"Table 4.1:": 2e-3, "Table 4.2:": 2e-3, "Unseen people:": 2e-3}
+#: Relative tolerance per section.  The iterative solvers (L-BFGS person fit, KCS) round differently
+#: on another x86_64 CPU with the same numpy / scipy / OpenBLAS: the same commit moved three numbers of
+#: the quick report by 0.20-0.22 % on a second machine (unseen 26 k=10 + person fit 14.85 -> 14.82,
+#: 45 k=6 + person fit 23.32 -> 23.37 mm, scaling KCS 18.19 -> 18.23 mm), hence 5e-3 there.
+CHECK_REL_TOLERANCE: dict[str, float] = {"Table 4.1:": 2e-3, "Table 4.2:": 2e-3, "Unseen people:": 5e-3, "Scaling:": 5e-3}
 CHECK_REL_TOLERANCE_DEFAULT = 1e-3
 #: Rows whose numbers ``--check`` requires to be present and finite but does not compare: Dai et
 #: al. 2012 [17] on these inputs picks its corrective Gram matrix from a null space whose boundary

@@ -12,6 +12,7 @@ import numpy as np
 
 from . import basis as _basis
 from ...errors import InputError
+from ...filters import gaussian
 from ...options import count, non_negative, option
 from ...skeleton import Skeleton
 from ..base import Reconstruction, single_blas_thread, unobserved_joints
@@ -28,6 +29,12 @@ __all__ = ["PCAPeriodicOptions", "reconstruct_pca_periodic", "periodic_init", "p
 #: 49.08), at 10 % 46.94 -> 46.62, clean unchanged (45.83; the estimated noise is ~0.001 of the spread).
 NOISE_GAMMA = 1.0
 
+#: Default ``init_smooth`` of :func:`reconstruct_pca_periodic` (frames), chosen on the same
+#: leave-one-subject-out walks (first walk of each of 24 subjects, camera paths 0 and 1; never subject
+#: 35): PA-MPJPE at 20 % noise 48.83 / 48.23 / 47.53 / 47.55 mm at 0 / 1 / 2 / 3 frames, clean 45.83 /
+#: 45.75 / 45.73 / 45.92.  Only the initialising run sees the smoothed 2D; the periodic fit sees the 2D as given.
+INIT_SMOOTH = 2.0
+
 
 @dataclass(frozen=True)
 class PCAPeriodicOptions:
@@ -39,6 +46,8 @@ class PCAPeriodicOptions:
     gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
     noise_gamma: float = option(NOISE_GAMMA, "added to --gamma per unit of the estimated 2D noise (relative to the 2D spread)",
                                 type=non_negative)
+    init_smooth: float = option(INIT_SMOOTH, "std (frames) of a Gaussian over time applied to the 2D of the initialising "
+                                "run only (0 = none)", type=non_negative)
 
 
 def periodic_coefficients(alpha, omega, phi, frames: int | np.ndarray) -> np.ndarray:
@@ -107,7 +116,7 @@ def _periodic_fit(lin: LinearResidual, x0: np.ndarray, tc: np.ndarray, k: int, o
 @single_blas_thread
 def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                               basis: _basis.PoseBasis | str | None = None, gamma: float = 0.0, k: int | None = None,
-                              iterations: int = 20, noise_gamma: float = NOISE_GAMMA,
+                              iterations: int = 20, noise_gamma: float = NOISE_GAMMA, init_smooth: float = INIT_SMOOTH,
                               tol: float = 1e-3, offset: bool = False, init_beta: float = 3.0,
                               init_iterations: int = 3, omega_max: float = np.pi / 2, verbose: bool = False) -> Reconstruction:
     """Reconstruct a periodic 3D motion (walk, run) from 2D keypoints: every basis coefficient is
@@ -125,6 +134,10 @@ def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confi
         init_beta, init_iterations: ``beta`` and alternations of the short non-periodic run
             (:func:`reconstruct_pca`) whose cameras and coefficient tracks initialise the cameras
             and ``alpha, omega, phi`` (:func:`periodic_init`).
+        init_smooth: standard deviation in frames of a Gaussian filter over time
+            (:func:`monocap.filters.gaussian`, observed joints only) applied to the 2D that the
+            initialising run sees: noise then does not drive the initial cameras and coefficient
+            tracks; the periodic fit itself uses the 2D as given.  0 = no smoothing.
         omega_max: largest angular frequency searched at initialisation, rad/frame.
     Returns:
         :class:`Reconstruction`; diagnostics as :func:`reconstruct_pca` plus ``alpha``, ``omega``
@@ -143,7 +156,10 @@ def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confi
     gamma_used = float(gamma + noise_gamma * noise)
     # initial cameras and alpha, omega, phi: a short non-periodic run (mean-pose start, Sec. 4.1.5),
     # then one sinusoid fitted to each coefficient track (periodic_init)
-    theta0, K, history, _ = alternate_per_frame(W, m, basis, BoneLengths(basis, skeleton, False), init_beta,
+    if not (np.isfinite(init_smooth) and init_smooth >= 0):
+        raise InputError(f"init_smooth must be a finite number of frames >= 0, got {init_smooth!r}")
+    W_init = gaussian(W, sigma=init_smooth, mask=m > 0) if init_smooth > 0 else W
+    theta0, K, history, _ = alternate_per_frame(W_init, m, basis, BoneLengths(basis, skeleton, False), init_beta,
                                                 gamma_used, init_iterations, tol, spread)
     n_init = len(history)
     a, c, om = periodic_init(theta0, omega_max=omega_max)
@@ -178,7 +194,8 @@ def reconstruct_pca_periodic(keypoints_2d: np.ndarray, skeleton: Skeleton, confi
             "offset": (x[3 * k:] if offset else np.zeros(k)).tolist(), "coefficients": theta.tolist(),
             "runtime_s": time.perf_counter() - t_start, "noise_px": noise * spread, "gamma": gamma_used,
             "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
-            "options": {"gamma": gamma, "noise_gamma": noise_gamma, "iterations": iterations, "tol": tol, "offset": offset,
+            "options": {"gamma": gamma, "noise_gamma": noise_gamma, "init_smooth": init_smooth, "iterations": iterations,
+                        "tol": tol, "offset": offset,
                         "init_beta": init_beta, "init_iterations": init_iterations,
                         "omega_max": omega_max, "k": k}}
     return Reconstruction(poses_3d=X, cameras=K * spread, translations=t * spread + mu, skeleton=skeleton,

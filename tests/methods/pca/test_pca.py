@@ -133,8 +133,8 @@ def test_random_occlusion(method):
 
 def test_periodic_noise_gamma_smooths_cameras_on_noisy_input_only():
     # the camera regulariser grows with the estimated 2D noise: ~0 on clean input, ~0.1 at 20 % noise.
-    # Measured on the demo walk at 20 % noise, seeds 0-4 (default / noise_gamma 0): 34.67 / 39.61,
-    # 36.77 / 36.98, 35.64 / 36.86, 32.88 / 34.59, 38.18 / 37.30 mm; means 35.63 / 37.07
+    # Measured on the demo walk at 20 % noise, seeds 0-4 (default / noise_gamma 0): 33.97 / 37.96,
+    # 34.61 / 34.59, 36.00 / 35.43, 32.01 / 32.59, 36.22 / 36.84 mm; means 34.56 / 35.48
     P, sk = demo_walk()
     clean = _run("pca-periodic", 0).diagnostics
     assert clean["gamma"] < 0.01 and clean["options"]["noise_gamma"] == 1.0
@@ -145,7 +145,29 @@ def test_periodic_noise_gamma_smooths_cameras_on_noisy_input_only():
         assert 0.05 < r.diagnostics["gamma"] < 0.2
         on.append(_err(r))
         off.append(_err(reconstruct_pca_periodic(obs.keypoints_2d, sk, obs.confidence, basis="walk", noise_gamma=0.0)))
-    assert np.mean(on) < np.mean(off) - 0.7
+    assert np.mean(on) < np.mean(off) - 0.4
+
+
+def test_periodic_init_on_smoothed_2d_helps_at_noise_and_not_on_clean_input():
+    # only the initialising run sees the 2D smoothed over time (init_smooth frames). Demo walk, seeds
+    # 0-4, default (2 frames) / init_smooth 0: 20 % noise 33.97 / 34.67, 34.61 / 36.77, 36.00 / 35.64,
+    # 32.01 / 32.88, 36.22 / 38.18 mm (means 34.56 / 35.63); clean means 31.95 / 31.96
+    P, sk = demo_walk()
+    assert _run("pca-periodic", 0).diagnostics["options"]["init_smooth"] == 2.0
+    noisy, raw, clean, clean_raw = [], [], [], []
+    for s in SEEDS:
+        obs = simulate_observations(P, sk, seed=s, noise_pct=20)
+        noisy.append(_err(reconstruct_pca_periodic(obs.keypoints_2d, sk, obs.confidence, basis="walk")))
+        raw.append(_err(reconstruct_pca_periodic(obs.keypoints_2d, sk, obs.confidence, basis="walk", init_smooth=0.0)))
+        o = _obs(s)
+        clean.append(_err(_run("pca-periodic", s)))
+        clean_raw.append(_err(reconstruct_pca_periodic(o.keypoints_2d, sk, o.confidence, basis="walk", init_smooth=0.0)))
+    assert np.mean(noisy) < np.mean(raw) - 0.5
+    assert abs(np.mean(clean) - np.mean(clean_raw)) < 0.2
+    o = _obs(0)
+    for bad in (-1.0, float("nan")):
+        with pytest.raises(InputError, match="init_smooth"):
+            reconstruct_pca_periodic(o.keypoints_2d, sk, o.confidence, basis="walk", init_smooth=bad)
 
 
 def test_diagnostics_and_output_shapes():

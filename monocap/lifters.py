@@ -75,8 +75,15 @@ def load_lifter(model: str | os.PathLike | None = None) -> Lifter:
     return _CACHE[key]
 
 
+#: Default ``mirror_average`` of :func:`reconstruct_repnet`: chosen on 3,000 frames of held-out
+#: sequences of the training subjects (S5 Photo 2, S6 Sitting 1, S8 Eating 1, SH detections; never
+#: S9/S11): shipped RepNet PA-MPJPE 78.71 -> 75.26 mm.  The supervised baseline gains nothing there
+#: (57.17 -> 57.14), so :func:`reconstruct_supervised` does not average by default.
+MIRROR_AVERAGE = True
+
+
 def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, model=None,
-                       batch_size: int = 8192) -> Reconstruction:
+                       batch_size: int = 8192, mirror_average: bool = MIRROR_AVERAGE) -> Reconstruction:
     """Lift ``(T, J, 2)`` keypoints frame by frame with a lifter file (default: the shipped RepNet).
 
     The 2D keypoints are converted to the model's skeleton (h36m17 for the shipped models) when they
@@ -88,22 +95,25 @@ def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, mod
     Args:
         keypoints_2d: pixels; skeleton: their joint set; confidence: ``(T, J)``, 0 = missing.
         model: a model file from ``monocap train repnet`` (or ``train supervised``); None = the shipped RepNet.
+        mirror_average: average each frame's lift with the lift of its mirror image
+            (:meth:`monocap.repnet.lifter.Lifter.lift_mirror_averaged`; twice the network time).
     Raises:
         InputError: no torch, bad input (shape, NaN with confidence > 0, a frame with < 2 visible
             joints), a skeleton the model cannot take, or a file that is not a monocap lifter model.
     """
-    return _reconstruct("repnet", keypoints_2d, skeleton, confidence, model, batch_size)
+    return _reconstruct("repnet", keypoints_2d, skeleton, confidence, model, batch_size, mirror_average)
 
 
 def reconstruct_supervised(keypoints_2d, skeleton: Skeleton, confidence=None, *, model=None,
-                           batch_size: int = 8192) -> Reconstruction:
+                           batch_size: int = 8192, mirror_average: bool = False) -> Reconstruction:
     """:func:`reconstruct_repnet` with the shipped supervised baseline (Martinez et al. 2017 recipe,
     trained on paired Human3.6M data; ``monocap/models/MODEL_CARD.md``) unless ``model`` names
     another file: the same input handling and output."""
-    return _reconstruct("supervised", keypoints_2d, skeleton, confidence, model, batch_size)
+    return _reconstruct("supervised", keypoints_2d, skeleton, confidence, model, batch_size, mirror_average)
 
 
-def _reconstruct(method: str, keypoints_2d, skeleton: Skeleton, confidence, model, batch_size: int) -> Reconstruction:
+def _reconstruct(method: str, keypoints_2d, skeleton: Skeleton, confidence, model, batch_size: int,
+                 mirror_average: bool = False) -> Reconstruction:
     try:
         lifter_formats()
     except ImportError as e:
@@ -121,12 +131,12 @@ def _reconstruct(method: str, keypoints_2d, skeleton: Skeleton, confidence, mode
         raise InputError(f"frame {int(few[0])}: fewer than 2 visible joints ({few.size} such frame(s)); "
                          f"drop them or mark them with another method")
     t0 = time.perf_counter()
-    X, K, centre, scale = lifter.lift(W, m, batch_size=batch_size)
+    X, K, centre, scale = (lifter.lift_mirror_averaged if mirror_average else lifter.lift)(W, m, batch_size=batch_size)
     dt = time.perf_counter() - t0
     cams = K * scale[:, None, None]
     rep = X @ np.swapaxes(cams, -1, -2) + centre[:, None]
     err = np.linalg.norm(rep - W, axis=-1)
     vis = m > 0
     rpx = float((err * vis).sum() / max(vis.sum(), 1))
-    return Reconstruction(X, cams, centre, msk, {"reprojection_px": [rpx], "model": lifter.path,
+    return Reconstruction(X, cams, centre, msk, {"reprojection_px": [rpx], "model": lifter.path, "mirror_average": mirror_average,
                                                  "lift_s": dt, "frames_per_s": len(W) / max(dt, 1e-9)})

@@ -26,6 +26,7 @@ from __future__ import annotations
 import shlex
 import sys
 import time
+from typing import Any
 from dataclasses import dataclass
 
 import numpy as np
@@ -215,7 +216,9 @@ def run(argv: list[str] | None = None) -> int:
     print(machine_line())
     rp = load_lifter(args.model_repnet or default_model_path())
     sup = load_lifter(args.model_supervised or default_supervised_path())
-    lifters = {"RepNet": rp, "supervised": sup}
+    from ..repnet.lifter import MirrorAveraged
+    # "RepNet + mirror average": what monocap lift and reconstruct_repnet run (MIRROR_AVERAGE)
+    lifters: dict[str, Any] = {"RepNet": rp, "RepNet + mirror average": MirrorAveraged(rp), "supervised": sup}
     for n, lf in lifters.items():
         print(f"model {n}: {lf.path} (format {lf.header['format']}; ignored joints {lf.header.get('ignored_joints')})")
     import torch

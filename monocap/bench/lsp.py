@@ -171,7 +171,7 @@ def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
     from ..detect import blazepose_world_to_h36m17
     from ..metrics import symmetry_error
     from ..repnet.fit2d import fit_reconstruction
-    from ..lifters import reconstruct_repnet
+    from ..lifters import reconstruct_repnet, reconstruct_supervised
     from ..lifters import default_model_path
     from ..skeleton import convert, get_skeleton
     from ..lifters import default_supervised_path
@@ -181,16 +181,23 @@ def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
     W, m, world, labels = W[keep], m[keep], world[keep], labels[:, :, keep]
     kept = [k for k, ok in zip(kept, keep) if ok]
     poses, timing = {}, {}
-    for label, model in (("RepNet (shipped)", default_model_path()), ("supervised (shipped)", default_supervised_path())):
+    # (row, lift, the row of its fit to the 2D or None); "RepNet + mirror average + fit to 2D" is what monocap lift does
+    runs = (("RepNet (shipped)", lambda: reconstruct_repnet(W, sk, m, model=default_model_path(), mirror_average=False),
+             "RepNet + fit to 2D"),
+            ("RepNet + mirror average", lambda: reconstruct_repnet(W, sk, m, model=default_model_path()),
+             "RepNet + mirror average + fit to 2D"),
+            ("supervised (shipped)", lambda: reconstruct_supervised(W, sk, m, model=default_supervised_path()),
+             "supervised + fit to 2D"))
+    for label, lift, fit_label in runs:
         t0 = time.perf_counter()
-        rec = reconstruct_repnet(W, sk, m, model=model)
+        rec = lift()
         timing[label] = (time.perf_counter() - t0) / len(W)
         poses[label] = rec.poses_camera
-        t0 = time.perf_counter()
-        fit = fit_reconstruction(rec, W, m)
-        name = label.split(" ")[0] + " + fit to 2D"
-        timing[name] = timing[label] + (time.perf_counter() - t0) / len(W)
-        poses[name] = fit.poses_camera
+        if fit_label:
+            t0 = time.perf_counter()
+            fit = fit_reconstruction(rec, W, m)
+            timing[fit_label] = timing[label] + (time.perf_counter() - t0) / len(W)
+            poses[fit_label] = fit.poses_camera
     poses["BlazePose world landmarks"] = blazepose_world_to_h36m17(world)
     timing["BlazePose world landmarks"] = 0.0
     ref = depth_order(poses["BlazePose world landmarks"], sk)

@@ -30,8 +30,11 @@ _SHORT = ("Dir.", "Disc.", "Eat", "Greet", "Phone", "Photo", "Pose", "Purch.", "
 #: Thesis Tables 5.1/5.2/5.6 per action; Table 5.3 (mean, median, PCK3D) and the symmetry columns of
 #: Tables 5.5/5.6 (mean, std, max).
 THESIS, THESIS_53, THESIS_SYM = TABLE_5_1_5_2_5_6, TABLE_5_3, TABLE_5_5_5_6_SYMMETRY
-#: The row of the shipped SH model after ``monocap lift``'s single-image fit to the 2D (its default for photos).
-FIT_LABEL = "monocap RepNet (SH) + fit to 2D"
+#: The row of the shipped SH model averaged with its lift of the mirrored 2D (``reconstruct_repnet``'s
+#: default, what ``monocap lift`` runs), and that after ``monocap lift``'s single-image fit to the 2D
+#: (its default for photos).
+AVG_LABEL = "monocap RepNet (SH) + mirror average"
+FIT_LABEL = "monocap RepNet (SH) + mirror average + fit to 2D"
 #: S9 sequences whose ground truth is misaligned with the video (h36m/README.md).
 BAD_S9 = ("Greeting", "SittingDown 1", "Waiting 1")
 
@@ -71,8 +74,8 @@ def _scores(ts: _TestSet, X: np.ndarray, Xc: np.ndarray) -> dict:
             "sym": symmetry_error(X, ts.skeleton), "pck": pck3d(X[:, ej], ts.gt[:, ej])}
 
 
-def _evaluate(ts: _TestSet, lifter, W, m) -> dict:
-    X, K, centre, scale = lifter.lift(W, m)
+def _evaluate(ts: _TestSet, lifter, W, m, mirror: bool = False) -> dict:
+    X, K, centre, scale = (lifter.lift_mirror_averaged if mirror else lifter.lift)(W, m)
     ej = ts.eval_joints
     return {**_scores(ts, X, lifter.poses_camera_frame(X, K)), "pa17": pa_mpjpe(X, ts.gt), "X": X,
             "pa_refl": pa_mpjpe(X[:, ej], ts.gt[:, ej], allow_reflection=True),
@@ -124,7 +127,10 @@ def run(argv: list[str] | None = None) -> int:
     sh = load_lifter(args.model or default_model_path())
     print(f"model (SH): {sh.path}")
     res_sh = _evaluate(ts, sh, ts.sh2d, ts.shm)
-    res_fit = _evaluate_fit(ts, res_sh, ts.sh2d, ts.shm)
+    t0 = time.perf_counter()
+    res_avg = _evaluate(ts, sh, ts.sh2d, ts.shm, mirror=True)
+    t_avg = time.perf_counter() - t0
+    res_fit = _evaluate_fit(ts, res_avg, ts.sh2d, ts.shm)
     res_gt = res_nokcs = None
     gt = None
     if args.model_gt:
@@ -141,7 +147,7 @@ def run(argv: list[str] | None = None) -> int:
     if res_nokcs:
         rows += [_row("thesis RepNet-noKCS", THESIS["5.2 RepNet-noKCS"], acts),
                  _row("monocap RepNet-noKCS (SH)", _per_action(ts, res_nokcs["pa"]), acts)]
-    rows.append(_row(FIT_LABEL, _per_action(ts, res_fit["pa"]), acts))
+    rows += [_row(AVG_LABEL, _per_action(ts, res_avg["pa"]), acts), _row(FIT_LABEL, _per_action(ts, res_fit["pa"]), acts)]
     rows.append(_row("monocap SH model, GT 2D input", _per_action(ts, _evaluate(ts, sh, ts.gt2d, None)["pa"]), acts))
     if res_gt:
         rows += [_row("thesis RepNet+2DGT", THESIS["5.2 RepNet+2DGT"], acts),
@@ -152,17 +158,20 @@ def run(argv: list[str] | None = None) -> int:
     print_table("Table 5.2: Protocol II (PA-MPJPE, mm)", hdr, rows)
     print("* Procrustes may also reflect (as the author's released evaluation code does); every other row uses "
           "proper rotations only (PROTOCOLS.md). The gap is the share of depth-mirrored outputs.")
+    print(f"{AVG_LABEL}: each frame's lift averaged with the lift of its mirror image (Lifter.lift_mirror_averaged; "
+          f"{1000 * t_avg / n:.3f} ms per frame incl. scoring, batched).")
     print(f"{FIT_LABEL}: each frame's pose refined towards its own SH 2D with left/right-symmetric bone lengths "
           f"(monocap.repnet.fit2d; {1000 * res_fit['seconds'] / n:.2f} ms per frame, batched).\n")
     rows = [_row("thesis RepNet", THESIS["5.1 RepNet"], acts), _row("monocap RepNet (SH)", _per_action(ts, res_sh["p1"]), acts),
-            _row(FIT_LABEL, _per_action(ts, res_fit["p1"]), acts)]
+            _row(AVG_LABEL, _per_action(ts, res_avg["p1"]), acts), _row(FIT_LABEL, _per_action(ts, res_fit["p1"]), acts)]
     if res_gt:
         rows += [_row("thesis RepNet+2DGT", THESIS["5.1 RepNet+2DGT"], acts),
                  _row("monocap RepNet+2DGT", _per_action(ts, res_gt["p1"]), acts)]
     print_table("Table 5.1: Protocol I (MPJPE, mm; rotation from the estimated camera, no alignment)",
                 ["Protocol-I (MPJPE mm)"] + short + ["Avg."], rows)
     rows = []
-    for label, res, key in (("RepNet (SH)", res_sh, "SH"), ("RepNet (SH) + fit to 2D", res_fit, "SH"),
+    for label, res, key in (("RepNet (SH)", res_sh, "SH"), ("RepNet (SH) + mirror average", res_avg, "SH"),
+                            ("RepNet (SH) + mirror average + fit to 2D", res_fit, "SH"),
                             ("RepNet+2DGT", res_gt, "GT")):
         if res is None:
             continue
@@ -172,7 +181,8 @@ def run(argv: list[str] | None = None) -> int:
     print_table("Table 5.3: mean / median PA-MPJPE (mm) and PCK3D@150 (%)",
                 ["", "thesis mean", "mean", "thesis median", "median", "thesis PCK3D", "PCK3D"], rows)
     rows = []
-    for label, res, key in (("H36M KCS (SH)", res_sh, "KCS"), ("H36M KCS (SH) + fit to 2D", res_fit, "KCS"),
+    for label, res, key in (("H36M KCS (SH)", res_sh, "KCS"), ("H36M KCS (SH) + mirror average", res_avg, "KCS"),
+                            ("H36M KCS (SH) + mirror average + fit to 2D", res_fit, "KCS"),
                             ("H36M noKCS (SH)", res_nokcs, "noKCS"),
                             ("H36M KCS (GT 2D)", res_gt, "GT")):
         if res is None:
@@ -214,6 +224,7 @@ def run(argv: list[str] | None = None) -> int:
             lifters["supervised baseline (SH)"] = load_lifter(sup)
         rotation_table(ts, lifters, angles, seed=args.seed)
     _throughput(sh, ts.sh2d, ts.shm)
+    _throughput(sh, ts.sh2d, ts.shm, mirror=True)
     print(f"\nbench repnet: {time.perf_counter() - t_all:.0f} s wall")
     return 0
 
@@ -242,18 +253,19 @@ def rotation_table(ts: _TestSet, lifters: dict, angles, *, n: int = 20000, seed:
                 ["model"] + [f"{a:g} deg" for a in angles] + ["worst / upright"], rows)
 
 
-def _throughput(lifter, W, m) -> None:
+def _throughput(lifter, W, m, mirror: bool = False) -> None:
     import torch
+    lift = lifter.lift_mirror_averaged if mirror else lifter.lift
     N = min(len(W), 20000)
-    lifter.lift(W[:1000], m[:1000])
+    lift(W[:1000], m[:1000])
     t = time.perf_counter()
-    lifter.lift(W[:N], m[:N])
+    lift(W[:N], m[:N])
     dt = time.perf_counter() - t
     lat = []
     for i in range(200):
         t1 = time.perf_counter()
-        lifter.lift(W[i:i + 1], m[i:i + 1])
+        lift(W[i:i + 1], m[i:i + 1])
         lat.append(time.perf_counter() - t1)
-    print(f"inference: {N / dt:.0f} poses/s batched ({N} poses incl. normalisation, torch {torch.__version__}, "
+    print(f"inference{' with the mirror average' if mirror else ''}: {N / dt:.0f} poses/s batched ({N} poses incl. normalisation, torch {torch.__version__}, "
           f"{torch.get_num_threads()} threads); single pose {1000 * np.median(lat):.2f} ms median, "
           f"{1000 * np.percentile(lat, 95):.2f} ms p95")

@@ -12,7 +12,7 @@ from ..errors import InputError
 from ..skeleton import Skeleton, skeleton_from_json
 from .data import normalise_2d
 
-__all__ = ["Lifter"]
+__all__ = ["Lifter", "MirrorAveraged"]
 
 
 class Lifter:
@@ -72,3 +72,48 @@ class Lifter:
         """Rotate canonical poses into each camera's frame with the estimated rotation (Protocol I)."""
         R = camera_rotation(K)
         return poses @ np.swapaxes(R, -1, -2)
+
+    def lift_mirror_averaged(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = 8192):
+        """:meth:`lift`, averaged with the lift of the mirror image: the 2D with x negated and left and
+        right swapped is lifted too, its camera-frame pose mirrored back, rotated onto the first
+        (Procrustes about the root, no scale) and the two averaged bone by bone: the mean of the two
+        unit bone directions at the mean of the two lengths (averaging joint positions would shorten
+        the bones whose directions disagree).  A person's mirror image is a person, so a lifter
+        should be mirror-equivariant; a GAN-trained one is only roughly (the shipped RepNet's two
+        lifts differ by 44 mm per joint, median).  Same return as :meth:`lift`, the first lift's
+        camera; twice the network time."""
+        from ..geometry import procrustes_align
+        from ..skeleton import bones_from_poses, poses_from_bones
+        W = np.asarray(keypoints_2d, dtype=np.float64)
+        vis = None if visible is None else np.asarray(visible)
+        X, K, centre, scale = self.lift(W, vis, batch_size)
+        f = self.skeleton.flip_indices()
+        Wm = W[:, f].copy()
+        Wm[..., 0] = -Wm[..., 0]
+        Xm, Km, _, _ = self.lift(Wm, None if vis is None else vis[:, f], batch_size)
+        r = self.skeleton.root
+        Xc = self.poses_camera_frame(X, K)
+        Xc = Xc - Xc[:, r:r + 1]
+        Xb = self.poses_camera_frame(Xm, Km)[:, f]
+        Xb[..., 0] = -Xb[..., 0]
+        Xb = np.asarray(procrustes_align(Xb - Xb[:, r:r + 1], Xc, scale=False, translate=False))
+        Ba, Bb = bones_from_poses(Xc, self.skeleton), bones_from_poses(Xb, self.skeleton)
+        la, lb = np.linalg.norm(Ba, axis=-1, keepdims=True), np.linalg.norm(Bb, axis=-1, keepdims=True)
+        d = Ba / np.maximum(la, 1e-12) + Bb / np.maximum(lb, 1e-12)
+        d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
+        Xavg = poses_from_bones(d * (0.5 * (la + lb)), self.skeleton)
+        return Xavg @ camera_rotation(K), K, centre, scale
+
+
+class MirrorAveraged:
+    """A lifter whose :meth:`lift` is ``lifter``'s :meth:`Lifter.lift_mirror_averaged` (every other
+    attribute is ``lifter``'s): what ``reconstruct_repnet`` runs, for code that calls ``lift``."""
+
+    def __init__(self, lifter: Lifter):
+        self.inner = lifter
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)
+
+    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = 8192):
+        return self.inner.lift_mirror_averaged(keypoints_2d, visible, batch_size)

@@ -174,3 +174,39 @@ def test_fit_to_2d_rejects_bad_shapes_and_weights():
         fit_to_2d(X0, K0[:3], Wn, V, SK)
     with pytest.raises(InputError, match="w_prior"):
         Fit2DConfig(w_prior=-1.0)
+
+
+def test_mirror_average_is_mirror_equivariant_and_keeps_mean_bone_lengths():
+    # the shipped RepNet: the lift of a mirror image is not the mirror of the lift (tens of mm apart);
+    # the mirror-averaged lift is, up to a rotation, and its bones have the two lifts' mean lengths
+    from monocap.lifters import default_model_path, reconstruct_repnet, reconstruct_supervised
+    from monocap.metrics import pa_mpjpe
+    from monocap.skeleton import bone_lengths
+    P, sk = demo_walk()
+    obs = simulate_observations(P[:60], sk, seed=0, noise_pct=0.0)
+    lf = load_lifter(default_model_path())
+    msk = lf.skeleton
+    assert msk.joints == sk.joints
+    W, m = obs.keypoints_2d, obs.confidence
+    f = msk.flip_indices()
+    Wm = W[:, f].copy()
+    Wm[..., 0] *= -1
+
+    def mirrored_back(X, K):
+        Xc = lf.poses_camera_frame(X, K)[:, f]
+        Xc[..., 0] *= -1
+        return Xc
+
+    X, K, _, _ = lf.lift(W, m)
+    Xm, Km, _, _ = lf.lift(Wm, m[:, f])
+    raw_gap = pa_mpjpe(lf.poses_camera_frame(X, K), mirrored_back(Xm, Km)).mean()
+    A, KA, _, _ = lf.lift_mirror_averaged(W, m)
+    Am, KAm, _, _ = lf.lift_mirror_averaged(Wm, m[:, f])
+    avg_gap = pa_mpjpe(lf.poses_camera_frame(A, KA), mirrored_back(Am, KAm)).mean()
+    assert raw_gap > 0.01 and avg_gap < 0.05 * raw_gap, (raw_gap, avg_gap)
+    L = 0.5 * (bone_lengths(X, msk) + bone_lengths(mirrored_back(Xm, Km), msk))
+    assert np.allclose(bone_lengths(A, msk), L, atol=1e-9)
+    # reprojection stays the network's: the average keeps the first lift's camera
+    assert np.allclose(KA, K)
+    assert reconstruct_repnet(obs.keypoints_2d, sk, obs.confidence).diagnostics["mirror_average"] is True
+    assert reconstruct_supervised(obs.keypoints_2d, sk, obs.confidence).diagnostics["mirror_average"] is False

@@ -19,7 +19,8 @@ from .errors import InputError
 from .options import count, fraction, non_negative, non_negative_count, number, positive
 
 __all__ = ["OneLineParser", "add_lift_options", "check_lift_options", "filter_spec", "FILTER_OPTIONS", "check_output",
-           "output_problem", "number", "positive", "non_negative", "fraction", "count", "non_negative_count", "formats"]
+           "output_problem", "number", "positive", "non_negative", "fraction", "count", "non_negative_count", "formats",
+           "lifter_options"]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -156,6 +157,9 @@ def add_lift_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fit-2d", choices=["auto", "on", "off"], default="auto",
                    help="refine each RepNet pose towards its own 2D keeping symmetric bone lengths "
                         "(monocap.repnet.fit2d); auto = on for photos")
+    p.add_argument("--mirror-average", choices=["auto", "on", "off"], default="auto",
+                   help="auto, repnet, supervised: average each lift with the lift of the mirrored 2D (Lifter."
+                        "lift_mirror_averaged); auto = the lifter's default (on for RepNet, off for supervised)")
     p.add_argument("--refine", choices=["auto", "on", "off"], default="auto",
                    help="temporal refinement (monocap.refine): of per-frame RepNet / supervised lifts, and for pca methods "
                         "the person fit (own bone lengths, tie to the 2D); auto = on for sequences")
@@ -198,6 +202,8 @@ def check_lift_options(args) -> None:
         raise InputError(f"--basis applies to --method pca and pca-periodic, not {args.method}")
     if args.model and args.method not in ("auto", "repnet", "supervised"):
         raise InputError(f"--model applies to --method auto, repnet and supervised, not {args.method}")
+    if getattr(args, "mirror_average", "auto") != "auto" and args.method not in ("auto", "repnet", "supervised"):
+        raise InputError(f"--mirror-average applies to --method auto, repnet and supervised, not {args.method}")
     if getattr(args, "formats", None) and "video" in args.formats and args.render == "none":
         raise InputError("--formats has video but --render is none; drop one of them")
     if args.people == "largest" and (args.track_gap is not None or args.track_min is not None):
@@ -205,3 +211,8 @@ def check_lift_options(args) -> None:
     spec = filter_spec(args)
     if spec is not None and args.fps is not None:
         spec.check(args.fps)
+
+
+def lifter_options(mirror_average: str | None) -> dict:
+    """The lifter keyword arguments of ``--mirror-average`` (none for ``auto``: the lifter's own default)."""
+    return {} if mirror_average in (None, "auto") else {"mirror_average": mirror_average == "on"}

@@ -65,6 +65,21 @@ def test_lift_with_a_sequence_method(tmp_path, capsys):
     assert err < 80, err
 
 
+def test_lift_mirror_average_flag(tmp_path, capsys):
+    # RepNet's default averages each lift with the lift of the mirrored 2D; --mirror-average off is the
+    # network alone, and the flag is refused for methods that are not lifters
+    _openpose_walk(tmp_path / "op", head=True)
+    out = {}
+    for flag in ("auto", "off"):
+        assert main(["lift", str(tmp_path / "op"), "-o", str(tmp_path / flag), "-q", "--render", "none",
+                     "--refine", "off", "--mirror-average", flag]) == 0
+        out[flag] = load_monocap_npz(tmp_path / flag / "op.npz")["poses_3d"]
+    assert np.isfinite(out["auto"]).all() and np.abs(out["auto"] - out["off"]).max() > 1e-3
+    assert main(["lift", str(tmp_path / "op"), "-o", str(tmp_path / "k"), "--method", "kcs",
+                 "--mirror-average", "on"]) == 2
+    assert "--mirror-average applies to --method auto, repnet and supervised" in capsys.readouterr().err
+
+
 def test_lift_openpose_folder_end_to_end(tmp_path, capsys):
     _openpose_walk(tmp_path / "op")
     out = tmp_path / "out"

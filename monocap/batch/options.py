@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..cliargs import check_lift_options, filter_spec
+from ..cliargs import check_lift_options, filter_spec, lifter_options
 from ..errors import InputError
 
 __all__ = ["lift_options", "run_lift_kwargs"]
@@ -32,6 +32,8 @@ def lift_options(args) -> dict:
     opts = {"method": args.method, "model": model, "basis": basis, "mode": args.mode, "refine": args.refine,
             "fit_2d": args.fit_2d, "focal": args.focal, "fps": args.fps, "render": args.render,
             "tracking": args.tracking, "people": args.people, "track_gap": args.track_gap, "track_min": args.track_min}
+    if getattr(args, "mirror_average", "auto") != "auto":     # only when set: earlier ledgers stay valid
+        opts["mirror_average"] = args.mirror_average
     if getattr(args, "formats", None):      # only when given: a ledger of the default outputs stays valid
         opts["formats"] = list(args.formats)
     spec = filter_spec(args)
@@ -46,7 +48,8 @@ def _tri(v: str):
 
 def run_lift_kwargs(opts: dict) -> dict:
     return {"method": opts["method"], "model": opts["model"],
-            "method_options": {"basis": opts["basis"]} if opts["basis"] else {},
+            "method_options": {**({"basis": opts["basis"]} if opts["basis"] else {}),
+                               **lifter_options(opts.get("mirror_average"))},
             "refine": _tri(opts["refine"]), "fit_2d": _tri(opts["fit_2d"]), "mode": opts["mode"],
             "focal": opts["focal"], "fps": opts["fps"], "render": opts["render"], "tracking": _tri(opts["tracking"]),
             "formats": opts.get("formats"),

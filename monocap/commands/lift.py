@@ -6,7 +6,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from ..cliargs import add_lift_options, check_lift_options, check_output, filter_spec
+from ..cliargs import add_lift_options, check_lift_options, check_output, filter_spec, lifter_options
 
 __all__ = ["add_parser", "run"]
 
@@ -31,7 +31,7 @@ def run(args) -> int:
     refine = None if args.refine == "auto" else args.refine == "on"
     fit_2d = None if args.fit_2d == "auto" else args.fit_2d == "on"
     check_lift_options(args)
-    opts = {"basis": args.basis} if args.basis else {}
+    opts = {**({"basis": args.basis} if args.basis else {}), **lifter_options(args.mirror_average)}
     inputs = args.input if len(args.input) > 1 else args.input[0]
     rep = run_lift(inputs, args.output, method=args.method, model=args.model, method_options=opts,
                    refine=refine, fit_2d=fit_2d, mode=args.mode, focal=args.focal,

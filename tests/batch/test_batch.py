@@ -193,8 +193,11 @@ def test_one_item_gives_the_numbers_of_monocap_lift(tmp_path):
     names = sorted(p.name for p in (tmp_path / "l").iterdir())
     assert sorted(p.name for p in (tmp_path / "b" / "walk").iterdir()) == names and "walk_render.mp4" in names
     a, b = np.load(tmp_path / "b" / "walk" / "walk.npz"), np.load(tmp_path / "l" / "walk.npz")
-    for key in ("poses_3d", "root_trajectory", "keypoints_2d"):
-        assert np.array_equal(a[key], b[key]), key
+    assert np.array_equal(a["keypoints_2d"], b["keypoints_2d"])
+    # the same numbers up to round-off (0.1 mm): the mirror average's second network pass can round
+    # differently in the batch worker's fresh process, and the refinement carries it (measured: poses 1.0e-5 m, root depth 1.1e-4 of 3.9 m)
+    for key in ("poses_3d", "root_trajectory"):
+        assert np.allclose(a[key], b[key], rtol=1e-4, atol=1e-4), (key, np.abs(a[key] - b[key]).max())
     rep = json.loads((tmp_path / "b" / "walk" / "report.json").read_text())
     assert rep["outputs"]["npz"] == str(tmp_path / "b" / "walk" / "walk.npz")     # not the temporary folder
 

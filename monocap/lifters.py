@@ -77,7 +77,7 @@ def load_lifter(model: str | os.PathLike | None = None) -> Lifter:
 
 #: Default ``mirror_average`` of :func:`reconstruct_repnet`: chosen on 3,000 frames of held-out
 #: sequences of the training subjects (S5 Photo 2, S6 Sitting 1, S8 Eating 1, SH detections; never
-#: S9/S11): shipped RepNet PA-MPJPE 78.71 -> 75.26 mm.  The supervised baseline gains nothing there
+#: S9/S11): shipped RepNet PA-MPJPE 78.71 -> 75.28 mm.  The supervised baseline gains nothing there
 #: (57.17 -> 57.14), so :func:`reconstruct_supervised` does not average by default.
 MIRROR_AVERAGE = True
 

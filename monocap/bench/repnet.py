@@ -74,8 +74,8 @@ def _scores(ts: _TestSet, X: np.ndarray, Xc: np.ndarray) -> dict:
             "sym": symmetry_error(X, ts.skeleton), "pck": pck3d(X[:, ej], ts.gt[:, ej])}
 
 
-def _evaluate(ts: _TestSet, lifter, W, m, mirror: bool = False) -> dict:
-    X, K, centre, scale = (lifter.lift_mirror_averaged if mirror else lifter.lift)(W, m)
+def _evaluate(ts: _TestSet, lifter, W, m) -> dict:
+    X, K, centre, scale = lifter.lift(W, m)
     ej = ts.eval_joints
     return {**_scores(ts, X, lifter.poses_camera_frame(X, K)), "pa17": pa_mpjpe(X, ts.gt), "X": X,
             "pa_refl": pa_mpjpe(X[:, ej], ts.gt[:, ej], allow_reflection=True),
@@ -115,6 +115,7 @@ def build_parser() -> OneLineParser:
 
 def run(argv: list[str] | None = None) -> int:
     from ..lifters import default_model_path, load_lifter
+    from ..repnet.lifter import MirrorAveraged
     ap = build_parser()
     args = ap.parse_args(argv)
     t_all = time.perf_counter()
@@ -128,7 +129,8 @@ def run(argv: list[str] | None = None) -> int:
     print(f"model (SH): {sh.path}")
     res_sh = _evaluate(ts, sh, ts.sh2d, ts.shm)
     t0 = time.perf_counter()
-    res_avg = _evaluate(ts, sh, ts.sh2d, ts.shm, mirror=True)
+    sh_avg = MirrorAveraged(sh)
+    res_avg = _evaluate(ts, sh_avg, ts.sh2d, ts.shm)
     t_avg = time.perf_counter() - t0
     res_fit = _evaluate_fit(ts, res_avg, ts.sh2d, ts.shm)
     res_gt = res_nokcs = None
@@ -224,7 +226,7 @@ def run(argv: list[str] | None = None) -> int:
             lifters["supervised baseline (SH)"] = load_lifter(sup)
         rotation_table(ts, lifters, angles, seed=args.seed)
     _throughput(sh, ts.sh2d, ts.shm)
-    _throughput(sh, ts.sh2d, ts.shm, mirror=True)
+    _throughput(sh_avg, ts.sh2d, ts.shm, " with the mirror average")
     print(f"\nbench repnet: {time.perf_counter() - t_all:.0f} s wall")
     return 0
 
@@ -253,9 +255,9 @@ def rotation_table(ts: _TestSet, lifters: dict, angles, *, n: int = 20000, seed:
                 ["model"] + [f"{a:g} deg" for a in angles] + ["worst / upright"], rows)
 
 
-def _throughput(lifter, W, m, mirror: bool = False) -> None:
+def _throughput(lifter, W, m, what: str = "") -> None:
     import torch
-    lift = lifter.lift_mirror_averaged if mirror else lifter.lift
+    lift = lifter.lift
     N = min(len(W), 20000)
     lift(W[:1000], m[:1000])
     t = time.perf_counter()
@@ -266,6 +268,6 @@ def _throughput(lifter, W, m, mirror: bool = False) -> None:
         t1 = time.perf_counter()
         lift(W[i:i + 1], m[i:i + 1])
         lat.append(time.perf_counter() - t1)
-    print(f"inference{' with the mirror average' if mirror else ''}: {N / dt:.0f} poses/s batched ({N} poses incl. normalisation, torch {torch.__version__}, "
+    print(f"inference{what}: {N / dt:.0f} poses/s batched ({N} poses incl. normalisation, torch {torch.__version__}, "
           f"{torch.get_num_threads()} threads); single pose {1000 * np.median(lat):.2f} ms median, "
           f"{1000 * np.percentile(lat, 95):.2f} ms p95")

@@ -92,7 +92,8 @@ class Lifter:
         Wm[..., 0] = -Wm[..., 0]
         Xm, Km, _, _ = self.lift(Wm, None if vis is None else vis[:, f], batch_size)
         r = self.skeleton.root
-        Xc = self.poses_camera_frame(X, K)
+        R = camera_rotation(K)
+        Xc = X @ np.swapaxes(R, -1, -2)                      # poses_camera_frame(X, K)
         Xc = Xc - Xc[:, r:r + 1]
         Xb = self.poses_camera_frame(Xm, Km)[:, f]
         Xb[..., 0] = -Xb[..., 0]
@@ -102,7 +103,7 @@ class Lifter:
         d = Ba / np.maximum(la, 1e-12) + Bb / np.maximum(lb, 1e-12)
         d = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
         Xavg = poses_from_bones(d * (0.5 * (la + lb)), self.skeleton)
-        return Xavg @ camera_rotation(K), K, centre, scale
+        return Xavg @ R, K, centre, scale
 
 
 class MirrorAveraged:

@@ -21,7 +21,9 @@ cmu/positions/train/running_1, _3, _4, _5) and jump (13_11).  Rows: periodic; no
 beta=0; "best" = the non-periodic beta of a grid (``TABLE41_BETAS``) with the lowest column mean
 (selected on the test sequences, as the thesis's "best reconstruction result achieved" row); "np
 all" = non-periodic with a basis of all motions (subject-35 walks, all cmu/positions runs and
-jumps, leave-one-trial-out), best over the same grid plus beta=0.  Below them, the prior-free
+jumps, leave-one-trial-out), best over the same grid plus beta=0.  Two diagnostic tables follow
+(:func:`table41_diagnostic`): the ground truth projected onto each class basis (its e and bone-length
+variation: what the basis can hold) and the run / jump errors against k and beta.  Below them, the prior-free
 baselines of :mod:`monocap.methods.nrsfm` measured on the same sequences and paths (Bregler
 2000 = the thesis's [10]; Akhter [2] and Dai [17], which the table does not print) beside the
 thesis's [10] and [26] (Gotardo & Martinez, not reimplemented) rows.  Bases are leave-one-trial-out
@@ -220,6 +222,10 @@ TABLE41_NRSFM = (("[10] Bregler 2000, K=3 (monocap)", "[10]", reconstruct_bregle
                  ("[26] Gotardo & Martinez (not implemented)", "[26]", None))
 TABLE41_COLUMNS = ["walk", "run", "jump"]
 TABLE41_BETAS = (0.3, 1.0, 3.0, 10.0, 30.0)
+#: The basis-size diagnostic of Table 4.1 (``table41``): k and beta on the run and jump columns.
+TABLE41_DIAG_KS = (6, 10, 15)
+TABLE41_DIAG_BETAS = (0.0, 0.3, 1.0, 3.0)
+TABLE41_DIAG_COLUMNS = ("run", "jump")
 #: The identified subject-35 jogs of cmu/positions (cmu/README.md).
 RUNS_35 = {"35_17": "train/running/running_1.npz", "35_23": "train/running/running_3.npz",
            "35_25": "train/running/running_4.npz", "35_24": "train/running/running_5.npz"}
@@ -254,6 +260,53 @@ def _table41_task(item):
         if fn is not None:
             out[(label, None)] = _e_cm(fn(W, sk, m).poses_3d, seq.poses)
     return out
+
+
+def _bone_length_cv_pct(P: np.ndarray, sk) -> float:
+    """Mean over bones of the coefficient of variation of the bone length over time (%)."""
+    L = np.stack([np.linalg.norm(P[:, a] - P[:, b], axis=-1) for a, b in sk.bones], axis=1)
+    return 100.0 * float(np.mean(L.std(axis=0) / L.mean(axis=0)))
+
+
+def _table41_diag_task(item):
+    seq, bases, view = item
+    sk = get_skeleton("h36m17")
+    obs = simulate_observations(seq.poses, sk, seed=view)
+    return {"group": seq.group, **{(k, beta): _e_cm(reconstruct_pca(obs.keypoints_2d, sk, obs.confidence, basis=b,
+                                                                     beta=beta).poses_3d, seq.poses)
+                                   for k, b in bases.items() for beta in TABLE41_DIAG_BETAS}}
+
+
+def table41_diagnostic(tests, paths: int, workers) -> None:
+    """Why the bone-length regulariser can lose to beta = 0 (Table 4.1 jump): the ground truth projected onto
+    the class basis (the best any coefficients can do) and the bone-length variation of that projection, for
+    k = 6 and larger bases, beside the reconstruction error at each beta (run and jump columns)."""
+    sk = get_skeleton("h36m17")
+    oracle_rows, items = [], []
+    for g in TABLE41_COLUMNS:
+        cases = [(seq, cls) for seq, _, cls in tests if seq.group == g]
+        for k in TABLE41_DIAG_KS if g in TABLE41_DIAG_COLUMNS else (K,):
+            es, cvs = [], []
+            for seq, cls in cases:
+                b = fit_basis(cls, sk, k)
+                proj = b.poses(b.coefficients(seq.poses))
+                es.append(_e_cm(proj, seq.poses))
+                cvs.append(_bone_length_cv_pct(proj, sk))
+            gt_cv = float(np.mean([_bone_length_cv_pct(seq.poses, sk) for seq, _ in cases]))
+            oracle_rows.append([g, k, len(cases), f"{np.mean(es):.3f}", f"{np.mean(cvs):.2f}", f"{gt_cv:.2f}"])
+        if g in TABLE41_DIAG_COLUMNS:
+            items += [(seq, {k: fit_basis(cls, sk, k) for k in TABLE41_DIAG_KS}, v) for seq, cls in cases
+                      for v in range(paths)]
+    print_table("Table 4.1 diagnostic: the ground truth projected onto the class basis (no 2D; the best any "
+                "coefficients reach) - its e (cm) and bone-length variation (coefficient of variation over time, "
+                "mean over bones, %) beside the ground truth's",
+                ["column", "k", "sequences", "projection e", "projection bone CV %", "ground truth bone CV %"],
+                oracle_rows)
+    res = parallel_map(_table41_diag_task, items, workers, progress="table 4.1 diagnostic")
+    rows = [[g, k] + [f"{np.mean([r[(k, beta)] for r in res if r['group'] == g]):.3f}" for beta in TABLE41_DIAG_BETAS]
+            for g in TABLE41_DIAG_COLUMNS for k in TABLE41_DIAG_KS]
+    print_table(f"Table 4.1 diagnostic: non-periodic e (cm) against k and beta, {paths} paths",
+                ["column", "k"] + [f"beta={b:g}" for b in TABLE41_DIAG_BETAS], rows)
 
 
 def table41(walks, paths: int, workers, test_walks=None) -> None:
@@ -310,6 +363,7 @@ def table41(walks, paths: int, workers, test_walks=None) -> None:
     grid += [[f"np all beta={b:g}"] + [mean(g, ("np all", b)) for g in TABLE41_COLUMNS]
              for b in (0.0,) + TABLE41_BETAS]
     print_table("Table 4.1 beta grid: e (cm)", ["method"] + TABLE41_COLUMNS, grid)
+    table41_diagnostic(tests, paths, workers)
 
 
 def build_parser() -> OneLineParser:

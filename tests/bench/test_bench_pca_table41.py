@@ -23,3 +23,14 @@ def test_bench_pca_table41_quick(capsys):
     b3 = [c.strip() for c in rows["np beta=3"].strip("| \n").split("|")]
     assert walk <= float(b3[1]) + 0.005 and run <= float(b3[2]) + 0.005 and jump <= float(b3[3]) + 0.005
     assert 0 < walk < 3.0 and 0 < run < 5.0 and 0 < jump < 8.0
+    # the diagnostic: the ground truth projected onto a larger basis is closer to it (nested PCA subspaces)
+    assert "Table 4.1 diagnostic: the ground truth projected onto the class basis" in out
+    proj = {}
+    first = out.split("Table 4.1 diagnostic: the ground truth projected")[1].split("### ")[0]
+    for line in first.splitlines():
+        c = [x.strip() for x in line.strip("| \n").split("|")]
+        if len(c) == 6 and c[0] in ("walk", "run", "jump") and c[1].isdigit():
+            proj[(c[0], int(c[1]))] = float(c[3])
+    assert proj[("jump", 6)] > proj[("jump", 10)] > proj[("jump", 15)] > 0
+    assert proj[("run", 6)] > proj[("run", 15)] > 0 and ("walk", 6) in proj
+    assert "Table 4.1 diagnostic: non-periodic e (cm) against k and beta" in out

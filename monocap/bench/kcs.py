@@ -14,7 +14,9 @@ thesis's printed rows for [2] and [26] (Gotardo & Martinez, not reimplemented). 
 sequences with a camera orbiting at ``LARGE_DRIFT_DEG`` deg/frame (>= 180 deg over every
 sequence of >= 90 frames; random start azimuth and elevation as in the protocol); it cannot be
 run through the fixed Human3.6M cameras, so those columns stay empty there.  ``--methods``
-selects rows by label substring to keep a run short.
+selects rows by label substring to keep a run short.  Below the methods, a reference row on the
+simulated CMU columns: every joint at its true depth and at its observed image position (what the
+2D noise alone costs a method that takes the 2D as given; 0 on clean input).
 """
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ import time
 import numpy as np
 
 from ..cliargs import OneLineParser, count
+from ..camera import camera_scale
 from ..metrics import pa_mpjpe
 from ..methods import reconstruct_kcs, reconstruct_mean_depth, reconstruct_mean_pose
 from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
@@ -53,6 +56,8 @@ CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(n
               "noise 5%": dict(noise_pct=5.0, occlusion=0.0),
               "large motion": dict(noise_pct=0.0, occlusion=0.0, drift_deg_per_frame=LARGE_DRIFT_DEG)}
 DEFAULT_CONDITIONS = ("clean", "10% missing", "noise 5%")
+#: The reference row: the ground-truth depth with the observed (noisy) image-plane positions.
+REFERENCE = "reference: true depth, observed x/y"
 
 
 def _task(item):
@@ -67,6 +72,12 @@ def _task(item):
         obs = simulate_observations(seq.poses, sk, seed=view, up_axis=seq.up_axis, **c)
         W, m = obs.keypoints_2d, obs.confidence
     out = {"group": seq.group, "name": seq.name, "view": view, "cond": cond, "frames": len(seq.poses)}
+    if not seq.cameras:
+        # what the 2D noise alone costs: every joint at its true depth and its observed image position
+        # (weak perspective: pixels / scale in the camera frame; a missing joint at its true position)
+        d = np.nan_to_num((W - obs.keypoints_2d_clean) / camera_scale(obs.cameras)[:, None, None])
+        ref = obs.poses_cam + np.concatenate([d, np.zeros_like(d[..., :1])], axis=-1)
+        out[REFERENCE] = (float(pa_mpjpe(ref, obs.poses_cam).mean()), 0.0)
     for label in methods:
         fn = METHODS[label]
         t0 = time.perf_counter()
@@ -127,6 +138,9 @@ def run(argv: list[str] | None = None) -> int:
             vals = [group_mean(results, label, cond, col) for col in COLUMNS[:-1]]
             # h36m mean of the four action columns (NaN if one is missing)
             rows.append([label, *vals, float(np.mean(vals[2:6]))])
+        ref = [group_mean(results, REFERENCE, cond, col) if col in ("walk35", "jump") else float("nan")
+               for col in COLUMNS[:-1]]
+        rows.append([REFERENCE, *ref, float("nan")])
         rows.append(["thesis KCS (Table 4.2)"] + [THESIS_KCS[c] for c in COLUMNS])
         rows.append(["thesis 4.1 (Table 4.2)"] + [THESIS_41[c] for c in COLUMNS])
         rows.append(["thesis [2] (Table 4.2)"] + [THESIS_AKHTER[c] for c in COLUMNS])

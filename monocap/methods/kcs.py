@@ -58,7 +58,7 @@ class KCSOptions:
     iterations: int = option(10, "camera/shape alternations", type=count)
     gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
     length_slack: float = option(0.2, "softness of the bone-length constraint", type=non_negative)
-    knee_weight: float = option(1.0, "weight of 'knees do not bend backwards' in the legs' depth signs (0 = off)",
+    knee_weight: float = option(1.0, "weight of 'knees and elbows do not bend backwards' in the limbs' depth signs (0 = off)",
                                 type=non_negative)
     camera_regime: str = option("auto", "is the person's image scale constant (e.g. far away) or varying",
                                 choices=("auto", "constant", "varying"))
@@ -94,8 +94,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             0 = exact lengths.
         sign_prior: bone step, weight of the current depth sign against temporal smoothness of
             the depth when choosing each bone's depth sign.
-        knee_weight: bone step, weight of "a knee does not bend backwards" when choosing the legs'
-            depth signs (:func:`_knee_signs`; skeletons without knees are unaffected); 0 = off.
+        knee_weight: bone step, weight of "a knee or elbow does not bend backwards" when choosing the
+            limbs' depth signs (:func:`_knee_signs`; skeletons without knees are unaffected); 0 = off.
             Applied in the ``"constant"`` camera regime only.
         camera_regime: ``"constant"`` (the person's image scale is constant: scales are smoothed
             over 30 frames and ``length_slack`` is used as given), ``"varying"`` (perspective
@@ -294,14 +294,15 @@ def _hip_axis_joints(skeleton: Skeleton) -> tuple[int, int] | None:
 
 
 def knee_hinges(skeleton: Skeleton, pose: np.ndarray) -> np.ndarray:
-    """``(k, 3)`` int rows ``(thigh bone, shin bone, direction)`` for the knees of ``skeleton``
-    (:attr:`Skeleton.knee_bones`) that have a left/right hip axis; empty without.
+    """``(k, 3)`` int rows ``(upper bone, lower bone, direction)`` for the knees
+    (:attr:`Skeleton.knee_bones`) and then the elbows (:attr:`Skeleton.elbow_bones`) of ``skeleton``,
+    if it has a left/right hip axis; empty without.
 
-    ``direction`` is the way the knee bends, read from ``pose`` (``(J, 3)``, the initial
+    ``direction`` is the way the hinge bends, read from ``pose`` (``(J, 3)``, the initial
     configuration): +1 if it bends like a human knee (the shin behind the thigh, ``bend > 0`` in
-    :func:`_knee_signs`), -1 the other way; a pose whose knee is straight (``|bend| < 0.05``) says
-    nothing and the human direction is taken.  The built-in rest poses all bend their knees about
-    30 degrees the human way.
+    :func:`_knee_signs`), -1 the other way, as a human elbow does (the forearm in front); a pose
+    whose hinge is straight (``|bend| < 0.05``) says nothing and the human direction is taken.  The
+    built-in rest poses bend their knees about 30 degrees and their elbows about 33 the human way.
     """
     hips = _hip_axis_joints(skeleton)
     if hips is None:
@@ -309,18 +310,20 @@ def knee_hinges(skeleton: Skeleton, pose: np.ndarray) -> np.ndarray:
     h = pose[hips[0]] - pose[hips[1]]
     h = h / max(float(np.linalg.norm(h)), 1e-12)
     rows = []
-    for thigh, shin in skeleton.knee_bones:
+    for thigh, shin in skeleton.knee_bones + skeleton.elbow_bones:
         u = pose[skeleton.bones[thigh][1]] - pose[skeleton.bones[thigh][0]]
         v = pose[skeleton.bones[shin][1]] - pose[skeleton.bones[shin][0]]
         bend = float(np.cross(u, v) @ h) / max(float(np.linalg.norm(u) * np.linalg.norm(v)), 1e-12)
-        rows.append((thigh, shin, -1 if bend < -0.05 else 1))
+        human = -1 if (thigh, shin) in skeleton.elbow_bones else 1
+        rows.append((thigh, shin, -human if human * bend < -0.05 else human))
     return np.array(rows, dtype=int).reshape(-1, 3)
 
 
 def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L: np.ndarray,
                 skeleton: Skeleton, knees: np.ndarray, hips: tuple[int, int], prior: float, weight: float = 1.0,
-                margin: float = 0.1) -> np.ndarray:
-    """Depth signs of each leg's (thigh, shin) chosen jointly: a knee does not bend backwards.
+                margin: float = 0.1, seen: np.ndarray | None = None) -> np.ndarray:
+    """Depth signs of each leg's (thigh, shin) and arm's (upper arm, forearm) chosen jointly: a knee
+    or an elbow does not bend backwards (an elbow's ``direction`` is -1: it bends the other way).
 
     ``sg`` (T, b) are the per-bone signs of :func:`_smooth_signs`, ``a`` their depth magnitudes,
     ``bxy`` the image-plane bones and ``L`` the bone lengths (camera frame).  A knee's flexion axis
@@ -337,7 +340,11 @@ def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L
     the other way); the hip axis, from the ``hips`` joints (:func:`_hip_axis_joints`), is taken from the
     pose of the signs ``sg``.  Measured (walk35,
     every 3rd walk, path 0, PA-MPJPE): 28.8 mm with the per-bone signs, 21.5 with this, 14.3 with
-    the true signs; at 5 % noise 41.0 -> 37.4.
+    the true signs; at 5 % noise 41.0 -> 37.4.  The elbows, added later (2026-12-17), took the first
+    walk of each of the 24 CMU subjects other than 35 (path 0) from 28.82 to 26.65 mm and walk35
+    (every 3rd walk, path 0) from 17.28 to 17.23; walking arms are often nearly straight, and a
+    straight elbow says nothing about the upper arm's sign.  ``seen`` (T, k), if given, scales each
+    hinge's bend cost per frame (0 where one of its bones was not observed).
     """
     T = len(a)
     if T < 3:
@@ -353,21 +360,36 @@ def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L
     u = np.concatenate([np.broadcast_to(bxy[:, th, None], (T, len(th), 4, 2)), zs[..., 0:1]], -1)
     v = np.concatenate([np.broadcast_to(bxy[:, sh, None], (T, len(th), 4, 2)), zs[..., 1:2]], -1)
     bend = direction[:, None] * (np.cross(u, v) * h[:, None, None]).sum(-1) / np.maximum(L[th] * L[sh], 1e-12)[:, None]
+    extra = weight * (ak ** 2).mean((0, 2))[:, None] * np.clip(-bend / margin, 0.0, 1.0)   # (T, k, 4)
+    if seen is not None:                                     # (T, k): 0 where a hinge's bend is not evidence
+        extra = extra * seen[:, :, None]
+    return _pair_signs(sg, a, z, idx, extra, prior)
+
+
+def _pair_signs(sg: np.ndarray, a: np.ndarray, z: np.ndarray, idx: np.ndarray, extra: np.ndarray,
+                prior: float) -> np.ndarray:
+    """Depth signs of bone pairs ``idx`` (k, 2) chosen jointly by a Viterbi pass over frames: the
+    smoothness and the agreement with the current depth ``z`` of :func:`_smooth_signs` for both bones,
+    plus ``extra`` (T, k, 4), the cost of each sign pair of :data:`_COMBOS` per frame; returns ``sg``
+    with those bones' signs replaced."""
+    T, k = len(a), len(idx)
+    ak = a[:, idx]                                                                       # (T, k, 2)
+    zs = _COMBOS[None, None] * ak[:, :, None]                                            # (T, k, 4, 2)
     w = prior * np.maximum((ak ** 2).mean(0), 1e-12)                                     # (k, 2)
     unary = ((np.where(z[:, idx] >= 0, 1.0, -1.0)[:, :, None] * _COMBOS[None, None] < 0) * w[:, None]).sum(-1)
-    unary = unary + weight * (ak ** 2).mean((0, 2))[:, None] * np.clip(-bend / margin, 0.0, 1.0)   # (T, k, 4)
+    unary = unary + extra                                                                # (T, k, 4)
     # transition costs of every frame at once: state (c_{t-2}, c_{t-1}) -> c_t, (T-2, k, 4, 4, 4)
     d = zs[2:, :, None, None] - 2 * zs[1:-1, :, None, :, None] + zs[:-2, :, :, None, None]
     step = (d ** 2).sum(-1) + unary[2:, :, None, None]
     cost = unary[0][:, :, None] + unary[1][:, None, :]                                   # (k, 4, 4)
-    back = np.zeros((T, len(th), 4, 4), dtype=np.int8)
+    back = np.zeros((T, k, 4, 4), dtype=np.int8)
     for t in range(2, T):
         tot = cost[..., None] + step[t - 2]                                              # (k, i, j, l)
         back[t] = tot.argmin(1)
         cost = tot.min(1)
-    kk = np.arange(len(th))
-    c = np.zeros((T, len(th)), dtype=np.int64)
-    f = cost.reshape(len(th), -1).argmin(1)
+    kk = np.arange(k)
+    c = np.zeros((T, k), dtype=np.int64)
+    f = cost.reshape(k, -1).argmin(1)
     c[T - 2], c[T - 1] = f // 4, f % 4
     for t in range(T - 1, 1, -1):
         c[t - 2] = back[t][kk, c[t - 1], c[t]]
@@ -422,16 +444,26 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     a = np.sqrt(np.maximum(L ** 2 - lxy2, 0.0))
     sg = _smooth_signs(a, z, sign_prior)
     if knees is not None:
-        sg = _knee_signs(sg, a, bxy, z, L, skeleton, knees[0], knees[1], sign_prior, knee_weight)
+        rows = knees[0]
+        elbow = np.array([(u, l) in skeleton.elbow_bones for u, l, _ in rows], dtype=bool)      # (k,)
+        # a hinge's bend says something only where both its bones were seen: a missing wrist's forearm is
+        # the shape step's guess (10 % missing, first walk of the 24 subjects other than 35: 32.75 -> 30.90 mm)
+        seen = (both[:, rows[:, 0]] & both[:, rows[:, 1]]).astype(np.float64)
+        sg = _knee_signs(sg, a, bxy, z, L, skeleton, rows, knees[1], sign_prior, knee_weight, seen=seen)
     dz = sg * a
-    # the legs' pull towards the current depth keeps the chosen sign: towards -z it would undo the
-    # knee decision wherever a bone is near the image plane.  (Measured on walk35, every 3rd walk,
+    # the limbs' pull towards the current depth keeps the chosen sign: towards -z it would undo the
+    # hinge decision wherever a bone is near the image plane.  (Measured on walk35, every 3rd walk,
     # path 0: the true signs with the sign kept on every bone give 14.3 mm, without it 28.7; but
     # keeping the per-bone Viterbi signs of the other bones costs at 5 % noise, 41.0 -> 62.1 mm.)
+    # The arms keep theirs in proportion to obs_weight^4, which falls with the 2D noise: kept in full
+    # at 5 % noise, the elbow rule cost 44.76 -> 46.83 mm on the subjects' first walks, this way 44.19.
     zt = z.copy()
     if knees is not None:
-        legs = knees[0][:, :2].ravel()
+        legs = rows[~elbow, :2].ravel()
         zt[:, legs] = np.abs(z[:, legs]) * sg[:, legs]
+        arms = rows[elbow, :2].ravel()
+        keep = obs_weight ** 4
+        zt[:, arms] = keep * np.abs(z[:, arms]) * sg[:, arms] + (1 - keep) * z[:, arms]
     for _ in range(8 if slack > 0 else 0):
         r = np.sqrt(lxy2 + dz ** 2) + 1e-12
         dz = dz - ((r - L) * dz / r + slack * (dz - zt)) / ((dz / r) ** 2 + slack)

@@ -171,6 +171,23 @@ class Skeleton:
                 out.append((lookup[(p, j)], lookup[(j, children[0])]))
         return tuple(out)
 
+    @property
+    def elbow_bones(self) -> tuple[tuple[int, int], ...]:
+        """``(upper arm, forearm)`` indices into :attr:`bones` for every elbow: a joint named
+        ``*elbow*`` (any case) or ``*ForeArm`` (the BVH naming), with a parent and exactly one child.
+        An elbow bends one way, the forearm swinging forwards (used by KCS like the knees)."""
+        lookup = {b: k for k, b in enumerate(self.bones[: self.num_tree_bones])}
+        out = []
+        for j, name in enumerate(self.joints):
+            low = name.lower()
+            if not ("elbow" in low or low.endswith("forearm")):
+                continue
+            children = [c for c, p in enumerate(self.parents) if p == j]
+            p = self.parents[j]
+            if p >= 0 and len(children) == 1 and (p, j) in lookup and (j, children[0]) in lookup:
+                out.append((lookup[(p, j)], lookup[(j, children[0])]))
+        return tuple(out)
+
     def flip_indices(self) -> np.ndarray:
         """(J,) permutation that swaps every left joint with its right partner."""
         perm = np.arange(self.num_joints)

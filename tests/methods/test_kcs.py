@@ -135,8 +135,10 @@ def test_knee_hinges_read_the_bend_direction_from_the_initial_pose():
     rest = np.asarray(sk.rest_pose)
     rows = knee_hinges(sk, rest)
     names = [(sk.joints[sk.bones[t][0]], sk.joints[sk.bones[t][1]], sk.joints[sk.bones[s][1]]) for t, s, _ in rows]
-    assert names == [("RHip", "RKnee", "RFoot"), ("LHip", "LKnee", "LFoot")]
-    assert rows[:, 2].tolist() == [1, 1]            # the built-in rest pose bends its knees the human way
+    assert names == [("RHip", "RKnee", "RFoot"), ("LHip", "LKnee", "LFoot"),
+                     ("LShoulder", "LElbow", "LWrist"), ("RShoulder", "RElbow", "RWrist")]
+    # the built-in rest pose bends its knees and its elbows the human way (elbows the other way round)
+    assert rows[:, 2].tolist() == [1, 1, -1, -1]
     # the same pose with its shins mirrored through the thighs' line bends the other way
     other = rest.copy()
     for hip, knee, foot in (("RHip", "RKnee", "RFoot"), ("LHip", "LKnee", "LFoot")):
@@ -144,13 +146,23 @@ def test_knee_hinges_read_the_bend_direction_from_the_initial_pose():
         u = (k - a) / np.linalg.norm(k - a)
         v = f - k
         other[sk.index(foot)] = k + 2 * (v @ u) * u - v
-    assert knee_hinges(sk, other)[:, 2].tolist() == [-1, -1]
+    assert knee_hinges(sk, other)[:, 2].tolist() == [-1, -1, -1, -1]
     # straight knees say nothing: the human direction
     straight = rest.copy()
     for hip, knee, foot in (("RHip", "RKnee", "RFoot"), ("LHip", "LKnee", "LFoot")):
         a, k = rest[sk.index(hip)], rest[sk.index(knee)]
         straight[sk.index(foot)] = k + (k - a)
-    assert knee_hinges(sk, straight)[:, 2].tolist() == [1, 1]
+    for shoulder, elbow, wrist in (("LShoulder", "LElbow", "LWrist"), ("RShoulder", "RElbow", "RWrist")):
+        a, k = rest[sk.index(shoulder)], rest[sk.index(elbow)]
+        straight[sk.index(wrist)] = k + 0.8 * (k - a)
+    assert knee_hinges(sk, straight)[:, 2].tolist() == [1, 1, -1, -1]
+    # elbows bent forwards like the knees: read as such
+    other = rest.copy()
+    for shoulder, elbow, wrist in (("LShoulder", "LElbow", "LWrist"), ("RShoulder", "RElbow", "RWrist")):
+        a, k, f = rest[sk.index(shoulder)], rest[sk.index(elbow)], rest[sk.index(wrist)]
+        u = (k - a) / np.linalg.norm(k - a)
+        other[sk.index(wrist)] = k + 2 * ((f - k) @ u) * u - (f - k)
+    assert knee_hinges(sk, other)[:, 2].tolist() == [1, 1, 1, 1]
     # a chain without knees (the robot arm) has none, and KCS runs it unchanged
     _, arm = _arm()
     assert arm.knee_bones == () and knee_hinges(arm, np.asarray(arm.rest_pose)).shape == (0, 3)

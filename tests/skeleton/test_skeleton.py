@@ -470,3 +470,16 @@ def test_knee_bones_name_thigh_and_shin(name, knees):
 def test_a_chain_without_knee_names_has_no_knee_bones():
     sk = Skeleton("chain", ("a", "b", "c"), (-1, 0, 1))
     assert sk.knee_bones == ()
+
+
+@pytest.mark.parametrize("name, elbows", [
+    ("h36m17", [("LShoulder", "LElbow", "LWrist"), ("RShoulder", "RElbow", "RWrist")]),
+    ("h36m32", [("LeftArm", "LeftForeArm", "LeftHand"), ("RightArm", "RightForeArm", "RightHand")]),
+    ("mpii16", [("RShoulder", "RElbow", "RWrist"), ("LShoulder", "LElbow", "LWrist")]),
+    ("coco17", [("left_shoulder", "left_elbow", "left_wrist"), ("right_shoulder", "right_elbow", "right_wrist")]),
+])
+def test_elbow_bones_name_upper_arm_and_forearm(name, elbows):
+    sk = get_skeleton(name)
+    got = [(sk.joints[sk.bones[t][0]], sk.joints[sk.bones[t][1]], sk.joints[sk.bones[s][1]]) for t, s in sk.elbow_bones]
+    assert got == elbows
+    assert Skeleton("chain", ("a", "b", "c"), (-1, 0, 1)).elbow_bones == ()

@@ -153,17 +153,13 @@ class Skeleton:
                     pairs.append((k, lookup[(mp, mc)]))
         return tuple(pairs)
 
-    @property
-    def knee_bones(self) -> tuple[tuple[int, int], ...]:
-        """``(thigh, shin)`` indices into :attr:`bones` for every knee: a joint named ``*knee*`` (any
-        case) or ``*Leg`` but not ``*UpLeg`` (the BVH/Human3.6M-32 naming), with a parent and exactly
-        one child.  A knee bends one way: about the body's left-right axis, the shin swinging
-        backwards (used by KCS to choose the legs' depth signs)."""
+    def _hinge_bones(self, named) -> tuple[tuple[int, int], ...]:
+        """``(upper, lower)`` tree-bone indices around every joint whose lower-case name satisfies
+        ``named`` and that has a parent and exactly one child."""
         lookup = {b: k for k, b in enumerate(self.bones[: self.num_tree_bones])}
         out = []
         for j, name in enumerate(self.joints):
-            low = name.lower()
-            if not ("knee" in low or (low.endswith("leg") and not low.endswith("upleg"))):
+            if not named(name.lower()):
                 continue
             children = [c for c, p in enumerate(self.parents) if p == j]
             p = self.parents[j]
@@ -172,21 +168,19 @@ class Skeleton:
         return tuple(out)
 
     @property
+    def knee_bones(self) -> tuple[tuple[int, int], ...]:
+        """``(thigh, shin)`` indices into :attr:`bones` for every knee: a joint named ``*knee*`` (any
+        case) or ``*Leg`` but not ``*UpLeg`` (the BVH/Human3.6M-32 naming), with a parent and exactly
+        one child.  A knee bends one way: about the body's left-right axis, the shin swinging
+        backwards (used by KCS to choose the legs' depth signs)."""
+        return self._hinge_bones(lambda low: "knee" in low or (low.endswith("leg") and not low.endswith("upleg")))
+
+    @property
     def elbow_bones(self) -> tuple[tuple[int, int], ...]:
         """``(upper arm, forearm)`` indices into :attr:`bones` for every elbow: a joint named
         ``*elbow*`` (any case) or ``*ForeArm`` (the BVH naming), with a parent and exactly one child.
         An elbow bends one way, the forearm swinging forwards (used by KCS like the knees)."""
-        lookup = {b: k for k, b in enumerate(self.bones[: self.num_tree_bones])}
-        out = []
-        for j, name in enumerate(self.joints):
-            low = name.lower()
-            if not ("elbow" in low or low.endswith("forearm")):
-                continue
-            children = [c for c, p in enumerate(self.parents) if p == j]
-            p = self.parents[j]
-            if p >= 0 and len(children) == 1 and (p, j) in lookup and (j, children[0]) in lookup:
-                out.append((lookup[(p, j)], lookup[(j, children[0])]))
-        return tuple(out)
+        return self._hinge_bones(lambda low: "elbow" in low or low.endswith("forearm"))
 
     def flip_indices(self) -> np.ndarray:
         """(J,) permutation that swaps every left joint with its right partner."""

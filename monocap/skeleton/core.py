@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -153,7 +153,7 @@ class Skeleton:
                     pairs.append((k, lookup[(mp, mc)]))
         return tuple(pairs)
 
-    def _hinge_bones(self, named) -> tuple[tuple[int, int], ...]:
+    def _hinge_bones(self, named: Callable[[str], bool]) -> tuple[tuple[int, int], ...]:
         """``(upper, lower)`` tree-bone indices around every joint whose lower-case name satisfies
         ``named`` and that has a parent and exactly one child."""
         lookup = {b: k for k, b in enumerate(self.bones[: self.num_tree_bones])}

@@ -47,7 +47,7 @@ from ..metrics import pa_mpjpe, thesis_error_e
 from ..methods.nrsfm import reconstruct_akhter_dct, reconstruct_bregler, reconstruct_dai
 from ..methods.pca import reconstruct_pca, reconstruct_pca_periodic
 from ..simulate import simulate_observations
-from ..skeleton import convert, get_skeleton
+from ..skeleton import bone_lengths, convert, get_skeleton
 from .common import (cmu_jump_13_11, cmu_walk35, command_line, group_mean, parallel_map, parse_with_conditions,
                      print_preamble, print_runtime, print_table, require_data, subject_walks)
 from .thesis import TABLE_4_1, TABLE_4_1_NRSFM, TABLE_4_2
@@ -264,7 +264,7 @@ def _table41_task(item):
 
 def _bone_length_cv_pct(P: np.ndarray, sk) -> float:
     """Mean over bones of the coefficient of variation of the bone length over time (%)."""
-    L = np.stack([np.linalg.norm(P[:, a] - P[:, b], axis=-1) for a, b in sk.bones], axis=1)
+    L = bone_lengths(P, sk)
     return 100.0 * float(np.mean(L.std(axis=0) / L.mean(axis=0)))
 
 
@@ -284,19 +284,16 @@ def table41_diagnostic(tests, paths: int, workers) -> None:
     sk = get_skeleton("h36m17")
     oracle_rows, items = [], []
     for g in TABLE41_COLUMNS:
-        cases = [(seq, cls) for seq, _, cls in tests if seq.group == g]
-        for k in TABLE41_DIAG_KS if g in TABLE41_DIAG_COLUMNS else (K,):
-            es, cvs = [], []
-            for seq, cls in cases:
-                b = fit_basis(cls, sk, k)
-                proj = b.poses(b.coefficients(seq.poses))
-                es.append(_e_cm(proj, seq.poses))
-                cvs.append(_bone_length_cv_pct(proj, sk))
-            gt_cv = float(np.mean([_bone_length_cv_pct(seq.poses, sk) for seq, _ in cases]))
+        ks = TABLE41_DIAG_KS if g in TABLE41_DIAG_COLUMNS else (K,)
+        cases = [(seq, {k: fit_basis(cls, sk, k) for k in ks}) for seq, _, cls in tests if seq.group == g]
+        gt_cv = float(np.mean([_bone_length_cv_pct(seq.poses, sk) for seq, _ in cases]))
+        for k in ks:
+            proj = [(seq, bases[k].poses(bases[k].coefficients(seq.poses))) for seq, bases in cases]
+            es = [_e_cm(X, seq.poses) for seq, X in proj]
+            cvs = [_bone_length_cv_pct(X, sk) for _, X in proj]
             oracle_rows.append([g, k, len(cases), f"{np.mean(es):.3f}", f"{np.mean(cvs):.2f}", f"{gt_cv:.2f}"])
         if g in TABLE41_DIAG_COLUMNS:
-            items += [(seq, {k: fit_basis(cls, sk, k) for k in TABLE41_DIAG_KS}, v) for seq, cls in cases
-                      for v in range(paths)]
+            items += [(seq, bases, v) for seq, bases in cases for v in range(paths)]
     print_table("Table 4.1 diagnostic: the ground truth projected onto the class basis (no 2D; the best any "
                 "coefficients reach) - its e (cm) and bone-length variation (coefficient of variation over time, "
                 "mean over bones, %) beside the ground truth's",

@@ -132,6 +132,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     root = skeleton.root
     X0 = X0 - X0[root]
     knees, hips = knee_hinges(skeleton, X0), _hip_axis_joints(skeleton)
+    elbow_rows = np.array([(u, l) in skeleton.elbow_bones for u, l, _ in knees], dtype=bool)   # (k,)
     nt = skeleton.num_tree_bones
     C = skeleton.C[:, :nt]              # (J, b) Eq. 4.35, tree bones
     Dm = skeleton.D[:nt]                # (b, J) Eq. 4.36: bones -> root-relative joints
@@ -204,7 +205,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             # (perspective, Human3.6M's cameras) enforcing the legs' signs made bench kcs worse
             # (Human3.6M mean 85.5 -> 94.1 mm), and so did the true signs (8 sequences x 2 cameras:
             # 84.5 -> 93.2)
-            knee_arg = ((knees, hips) if regime == "constant" and hips is not None and len(knees) and knee_weight > 0
+            knee_arg = ((knees, hips, elbow_rows) if regime == "constant" and hips is not None and len(knees) and knee_weight > 0
                         else None)
             X = _bone_step(X, K, s_t, skeleton, both, Wn, slack, sign_prior, obs_weight, sigma_len, knee_arg,
                            knee_weight)
@@ -310,11 +311,12 @@ def knee_hinges(skeleton: Skeleton, pose: np.ndarray) -> np.ndarray:
     h = pose[hips[0]] - pose[hips[1]]
     h = h / max(float(np.linalg.norm(h)), 1e-12)
     rows = []
-    for thigh, shin in skeleton.knee_bones + skeleton.elbow_bones:
+    elbows = skeleton.elbow_bones
+    for thigh, shin in skeleton.knee_bones + elbows:
         u = pose[skeleton.bones[thigh][1]] - pose[skeleton.bones[thigh][0]]
         v = pose[skeleton.bones[shin][1]] - pose[skeleton.bones[shin][0]]
         bend = float(np.cross(u, v) @ h) / max(float(np.linalg.norm(u) * np.linalg.norm(v)), 1e-12)
-        human = -1 if (thigh, shin) in skeleton.elbow_bones else 1
+        human = -1 if (thigh, shin) in elbows else 1
         rows.append((thigh, shin, -human if human * bend < -0.05 else human))
     return np.array(rows, dtype=int).reshape(-1, 3)
 
@@ -399,7 +401,7 @@ def _pair_signs(sg: np.ndarray, a: np.ndarray, z: np.ndarray, idx: np.ndarray, e
 
 
 def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: float, obs_weight: float,
-               sigma_len: float = 0.0, knees: tuple[np.ndarray, tuple[int, int]] | None = None,
+               sigma_len: float = 0.0, knees: tuple[np.ndarray, tuple[int, int], np.ndarray] | None = None,
                knee_weight: float = 1.0):
     """Move every tree bone along its camera's viewing axis towards its sequence length (Prop. 1).
 
@@ -414,8 +416,9 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     1.03 x the median; otherwise it is the median, raised to the 90th percentile (a projection only
     shortens a bone).  Image-plane lengths are corrected for the noise ``sigma_len`` (2D noise in
     the units of ``X``): ``sqrt(|b_xy|^2 - 4 sigma_len^2)``.  With
-    ``knees`` = (:func:`knee_hinges` rows, the hip joints), the signs of each leg's thigh and shin are
-    chosen together (:func:`_knee_signs`, weight ``knee_weight``).
+    ``knees`` = (:func:`knee_hinges` rows, the hip joints, which rows are elbows), the signs of each
+    leg's thigh and shin and each arm's upper arm and forearm are chosen together (:func:`_knee_signs`,
+    weight ``knee_weight``).
     """
     R = camera_rotation(K)                               # (T, 3, 3)
     Xc = X @ np.swapaxes(R, 1, 2)                        # camera-frame poses
@@ -444,8 +447,7 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     a = np.sqrt(np.maximum(L ** 2 - lxy2, 0.0))
     sg = _smooth_signs(a, z, sign_prior)
     if knees is not None:
-        rows = knees[0]
-        elbow = np.array([(u, l) in skeleton.elbow_bones for u, l, _ in rows], dtype=bool)      # (k,)
+        rows, elbow = knees[0], knees[2]
         # a hinge's bend says something only where both its bones were seen: a missing wrist's forearm is
         # the shape step's guess (10 % missing, first walk of the 24 subjects other than 35: 32.75 -> 30.90 mm)
         seen = (both[:, rows[:, 0]] & both[:, rows[:, 1]]).astype(np.float64)

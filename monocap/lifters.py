@@ -83,7 +83,7 @@ MIRROR_AVERAGE = True
 
 
 def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, model=None,
-                       batch_size: int = 8192, mirror_average: bool = MIRROR_AVERAGE) -> Reconstruction:
+                       batch_size: int | None = None, mirror_average: bool = MIRROR_AVERAGE) -> Reconstruction:
     """Lift ``(T, J, 2)`` keypoints frame by frame with a lifter file (default: the shipped RepNet).
 
     The 2D keypoints are converted to the model's skeleton (h36m17 for the shipped models) when they
@@ -95,6 +95,7 @@ def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, mod
     Args:
         keypoints_2d: pixels; skeleton: their joint set; confidence: ``(T, J)``, 0 = missing.
         model: a model file from ``monocap train repnet`` (or ``train supervised``); None = the shipped RepNet.
+        batch_size: frames per network call; None = the lifter's default (:data:`monocap.repnet.lifter.BATCH_SIZE`).
         mirror_average: average each frame's lift with the lift of its mirror image
             (:meth:`monocap.repnet.lifter.Lifter.lift_mirror_averaged`; twice the network time).
     Raises:
@@ -105,14 +106,14 @@ def reconstruct_repnet(keypoints_2d, skeleton: Skeleton, confidence=None, *, mod
 
 
 def reconstruct_supervised(keypoints_2d, skeleton: Skeleton, confidence=None, *, model=None,
-                           batch_size: int = 8192, mirror_average: bool = False) -> Reconstruction:
+                           batch_size: int | None = None, mirror_average: bool = False) -> Reconstruction:
     """:func:`reconstruct_repnet` with the shipped supervised baseline (Martinez et al. 2017 recipe,
     trained on paired Human3.6M data; ``monocap/models/MODEL_CARD.md``) unless ``model`` names
     another file: the same input handling and output."""
     return _reconstruct("supervised", keypoints_2d, skeleton, confidence, model, batch_size, mirror_average)
 
 
-def _reconstruct(method: str, keypoints_2d, skeleton: Skeleton, confidence, model, batch_size: int,
+def _reconstruct(method: str, keypoints_2d, skeleton: Skeleton, confidence, model, batch_size: int | None,
                  mirror_average: bool = False) -> Reconstruction:
     try:
         lifter_formats()
@@ -131,7 +132,8 @@ def _reconstruct(method: str, keypoints_2d, skeleton: Skeleton, confidence, mode
         raise InputError(f"frame {int(few[0])}: fewer than 2 visible joints ({few.size} such frame(s)); "
                          f"drop them or mark them with another method")
     t0 = time.perf_counter()
-    X, K, centre, scale = (lifter.lift_mirror_averaged if mirror_average else lifter.lift)(W, m, batch_size=batch_size)
+    kw = {} if batch_size is None else {"batch_size": batch_size}       # None: the lifter's default (BATCH_SIZE)
+    X, K, centre, scale = (lifter.lift_mirror_averaged if mirror_average else lifter.lift)(W, m, **kw)
     dt = time.perf_counter() - t0
     cams = K * scale[:, None, None]
     rep = X @ np.swapaxes(cams, -1, -2) + centre[:, None]

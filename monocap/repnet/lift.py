@@ -10,7 +10,7 @@ import os
 import numpy as np
 
 from .data import rotate_2d, upright_rotation
-from .lifter import Lifter
+from .lifter import BATCH_SIZE, Lifter
 from .model import PoseCameraNet
 from .store import FORMAT, load_model
 
@@ -33,7 +33,7 @@ class RepNetLifter(Lifter):
         net, header = load_model(path)
         return cls(net, header, str(path))
 
-    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = 8192):
+    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = BATCH_SIZE):
         """``(T, J, 2)`` pixels (or any unit) -> ``(poses (T, J, 3), K (T, 2, 3), centre (T, 2), scale (T,))``.
 
         ``poses`` are in the model's canonical frame, in metres at the training people's median

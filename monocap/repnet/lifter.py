@@ -12,7 +12,13 @@ from ..errors import InputError
 from ..skeleton import Skeleton, skeleton_from_json
 from .data import normalise_2d
 
-__all__ = ["Lifter", "MirrorAveraged"]
+__all__ = ["BATCH_SIZE", "Lifter", "MirrorAveraged"]
+
+#: Default inference batch of every lifter: the activations of a 1024-frame batch (4 MB per layer of
+#: the 1000-unit networks) stay in the cache, those of 8192 (33 MB) do not.  Measured (2026-12-17,
+#: shipped RepNet, 20,000 poses, 2 threads, the machine otherwise idle, 5 alternating runs): median
+#: 5281 poses/s at 8192, 6054 at 1024, 6086 at 512, 5926 at 256.
+BATCH_SIZE = 1024
 
 
 class Lifter:
@@ -51,7 +57,7 @@ class Lifter:
             vis[:, self.ignored] = 0.0
         return vis
 
-    def forward(self, Wn: np.ndarray, batch_size: int = 8192) -> list[np.ndarray]:
+    def forward(self, Wn: np.ndarray, batch_size: int = BATCH_SIZE) -> list[np.ndarray]:
         """The network's outputs on normalised input ``(T, J, 2)``, each concatenated over batches."""
         x = torch.from_numpy(np.asarray(Wn, dtype=np.float32))
         outs: list[list[np.ndarray]] = []
@@ -65,7 +71,7 @@ class Lifter:
                     o.append(t.numpy())
         return [np.concatenate(o).astype(np.float64) for o in outs]
 
-    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = 8192):
+    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = BATCH_SIZE):
         raise NotImplementedError
 
     def poses_camera_frame(self, poses: np.ndarray, K: np.ndarray) -> np.ndarray:
@@ -73,7 +79,7 @@ class Lifter:
         R = camera_rotation(K)
         return poses @ np.swapaxes(R, -1, -2)
 
-    def lift_mirror_averaged(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = 8192):
+    def lift_mirror_averaged(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = BATCH_SIZE):
         """:meth:`lift`, averaged with the lift of the mirror image: the 2D with x negated and left and
         right swapped is lifted too, its camera-frame pose mirrored back, rotated onto the first
         (Procrustes about the root, no scale) and the two averaged bone by bone: the mean of the two
@@ -116,5 +122,5 @@ class MirrorAveraged:
     def __getattr__(self, name: str):
         return getattr(self.inner, name)
 
-    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = 8192):
+    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = BATCH_SIZE):
         return self.inner.lift_mirror_averaged(keypoints_2d, visible, batch_size)

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..repnet.data import rotate_2d, upright_rotation
-from ..repnet.lifter import Lifter
+from ..repnet.lifter import BATCH_SIZE, Lifter
 from .model import SupervisedNet
 from .store import FORMAT, load_supervised
 
@@ -35,7 +35,7 @@ class SupervisedLifter(Lifter):
         net, header = load_supervised(path)
         return cls(net, header, str(path))
 
-    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = 8192):
+    def lift(self, keypoints_2d: np.ndarray, visible: np.ndarray | None = None, batch_size: int = BATCH_SIZE):
         """``(T, J, 2)`` pixels -> ``(poses (T, J, 3) camera frame, metres; K (T, 2, 3); centre (T, 2); scale (T,))``;
         the image camera is ``scale * K`` with translation ``centre``."""
         W = np.asarray(keypoints_2d)

@@ -33,6 +33,7 @@ bone lengths themselves.
 """
 from __future__ import annotations
 
+import itertools
 import time
 import warnings
 from dataclasses import dataclass
@@ -58,7 +59,7 @@ class KCSOptions:
     iterations: int = option(10, "camera/shape alternations", type=count)
     gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
     length_slack: float = option(0.2, "softness of the bone-length constraint", type=non_negative)
-    knee_weight: float = option(1.0, "weight of 'knees and elbows do not bend backwards' in the limbs' depth signs (0 = off)",
+    knee_weight: float = option(1.0, "weight of 'knees and elbows do not bend backwards' (and 'the shoulders face the way the hips do') in the depth signs (0 = off)",
                                 type=non_negative)
     camera_regime: str = option("auto", "is the person's image scale constant (e.g. far away) or varying",
                                 choices=("auto", "constant", "varying"))
@@ -95,8 +96,9 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         sign_prior: bone step, weight of the current depth sign against temporal smoothness of
             the depth when choosing each bone's depth sign.
         knee_weight: bone step, weight of "a knee or elbow does not bend backwards" when choosing the
-            limbs' depth signs (:func:`_knee_signs`; skeletons without knees are unaffected); 0 = off.
-            Applied in the ``"constant"`` camera regime only.
+            limbs' depth signs (:func:`_knee_signs`; skeletons without knees are unaffected), and of
+            "the shoulder line does not face the other way from the hip line" for the shoulders'
+            (:func:`_twist_signs`); 0 = off.  Applied in the ``"constant"`` camera regime only.
         camera_regime: ``"constant"`` (the person's image scale is constant: scales are smoothed
             over 30 frames and ``length_slack`` is used as given), ``"varying"`` (perspective
             camera, person moving in depth: scales smoothed over 2 frames, 10 x ``length_slack``),
@@ -133,6 +135,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     X0 = X0 - X0[root]
     knees, hips = knee_hinges(skeleton, X0), _hip_axis_joints(skeleton)
     elbow_rows = np.array([(u, l) in skeleton.elbow_bones for u, l, _ in knees], dtype=bool)   # (k,)
+    twist = _twist_bones(skeleton)
     nt = skeleton.num_tree_bones
     C = skeleton.C[:, :nt]              # (J, b) Eq. 4.35, tree bones
     Dm = skeleton.D[:nt]                # (b, J) Eq. 4.36: bones -> root-relative joints
@@ -205,10 +208,12 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             # (perspective, Human3.6M's cameras) enforcing the legs' signs made bench kcs worse
             # (Human3.6M mean 85.5 -> 94.1 mm), and so did the true signs (8 sequences x 2 cameras:
             # 84.5 -> 93.2)
-            knee_arg = ((knees, hips, elbow_rows) if regime == "constant" and hips is not None and len(knees) and knee_weight > 0
+            knee_arg = ((knees, hips, elbow_rows, twist) if regime == "constant" and hips is not None and len(knees) and knee_weight > 0
                         else None)
+            # so are the mirror lengths: on Human3.6M (varying) they cost bench kcs 82.35 -> 85.48 mm (mean of
+            # the four actions; photo 111.44 -> 121.85)
             X = _bone_step(X, K, s_t, skeleton, both, Wn, slack, sign_prior, obs_weight, sigma_len, knee_arg,
-                           knee_weight)
+                           knee_weight, mirror=regime == "constant")
         history.append(reprojection_rms(Wn, m, X, K, tr) * spread)
 
         # ---- camera step (Eq. 4.50-4.53)
@@ -321,6 +326,76 @@ def knee_hinges(skeleton: Skeleton, pose: np.ndarray) -> np.ndarray:
     return np.array(rows, dtype=int).reshape(-1, 3)
 
 
+def _twist_bones(skeleton: Skeleton) -> tuple[int, int, int, int] | None:
+    """Tree-bone indices ``(left hip, right hip, left shoulder, right shoulder)`` of :func:`_twist_signs`:
+    the bones ending at the hip joints (:func:`_hip_axis_joints`) and at the shoulders (the upper
+    arms' parent joints, :attr:`Skeleton.elbow_bones`), each pair from one parent joint; None if the
+    skeleton has no such hips or shoulders."""
+    hips = _hip_axis_joints(skeleton)
+    if hips is None:
+        return None
+    tree = skeleton.bones[: skeleton.num_tree_bones]
+    into = {c: k for k, (_, c) in enumerate(tree)}
+    shoulders = {skeleton.bones[u][0] for u, _ in skeleton.elbow_bones}
+    pair = [(l, r) for l, r in zip(skeleton.left, skeleton.right) if l in shoulders and r in shoulders]
+    if not pair:
+        return None
+    joints = (*hips, *pair[0])
+    if any(j not in into for j in joints):
+        return None
+    lh, rh, ls, rs = (into[j] for j in joints)
+    if tree[lh][0] != tree[rh][0] or tree[ls][0] != tree[rs][0]:
+        return None
+    return lh, rh, ls, rs
+
+
+def _twist_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, bones: tuple[int, int, int, int],
+                 prior: float, weight: float, deep: float = 0.3, vee: float = 0.7,
+                 seen: np.ndarray | None = None) -> np.ndarray:
+    """Depth signs of the two hip and the two shoulder bones chosen jointly (:func:`_pair_signs`, 16
+    combinations) so that the shoulder line does not face the other way from the hip line: where both
+    lines are well out of the image plane (depth above ``deep`` x their length, 17 degrees), a shoulder
+    line whose depth has the opposite sign of the hip line's (a torso twisted by more than 35 degrees)
+    costs ``weight`` x the four bones' mean squared depth; either line may flip.  So does a pair whose
+    two bones both leave the image plane by more than ``vee`` x their length (45 degrees) on the same
+    side: without that, both shoulders in front of the thorax dodged the rule.  ``bones`` from
+    :func:`_twist_bones`; ``seen`` (T,), if given, drops the cost in frames where it is False (one of
+    the four bones not observed: its depth is the shape step's guess).  Measured (first walk of each of
+    the 24 CMU subjects other than 35, path 0, PA-MPJPE, after :func:`_mirror_lengths`; weighted by
+    ``obs_weight ** 4`` as the arms are): clean 26.07 -> 24.91 mm, 10 % missing 30.20 -> 27.88 (worst
+    subject 59.11 -> 44.67), 5 % noise unchanged, 44.18 (the weight falls below its cut-off there; in
+    full, shoulders only: 44.19 -> 49.28, one subject 96.5); without the ``vee`` cost 25.63 / 28.67 /
+    44.18, with ``vee`` 0.7 24.91 / 27.88 / 44.18 (0.5: 25.69 / 28.50).  Choosing only the shoulders' signs
+    against the hips' (25.50 / 28.89 on the same walks) broke the embedded walk's side view at 10 %
+    missing (seed 1, 29.0 -> 46.2 mm): where the hips' signs were wrong the shoulders followed them,
+    and the shoulders' lengths, never seen in the image, collapsed to half.
+    """
+    lh, rh, ls, rs = bones
+    if weight < 1e-3:                                     # 10 x less than a sign disagreement (prior 0.01): nothing
+        return sg
+    combos = _sign_combos(4)                                                                # (16, 4)
+    zc = combos[None] * a[:, [lh, rh, ls, rs], None].swapaxes(1, 2)                         # (T, 16, 4)
+    zh, zsh = zc[..., 0] - zc[..., 1], zc[..., 2] - zc[..., 3]                              # (T, 16) line depths
+    hxy2 = ((bxy[:, lh] - bxy[:, rh]) ** 2).sum(-1)[:, None]
+    sxy2 = ((bxy[:, ls] - bxy[:, rs]) ** 2).sum(-1)[:, None]
+    bad = ((np.sign(zh) != np.sign(zsh)) & (np.abs(zh) > deep * np.sqrt(hxy2 + zh ** 2))
+           & (np.abs(zsh) > deep * np.sqrt(sxy2 + zsh ** 2)))
+    # nor may both bones of a pair leave the image plane steeply on the same side (a V of less than 90
+    # degrees where the hips or the clavicles are nearly one line): that would dodge the rule above
+    steep = np.abs(zc) > vee * np.sqrt((bxy[:, [lh, rh, ls, rs]] ** 2).sum(-1)[:, None] + zc ** 2)   # (T, 16, 4)
+    bad |= (((zc[..., 0] * zc[..., 1] > 0) & steep[..., 0] & steep[..., 1])
+            | ((zc[..., 2] * zc[..., 3] > 0) & steep[..., 2] & steep[..., 3]))
+    if seen is not None:                                  # (T,): 0 where one of the four bones was not observed
+        bad = bad & seen[:, None]
+    # the current signs are the optimum without the rule (per-bone Viterbi): if they break it nowhere,
+    # they are the optimum with it too
+    cur = ((sg[:, [lh, rh, ls, rs], None] * combos.T[None]) > 0).all(1)                   # (T, 16) one-hot
+    if not bad[cur].any():
+        return sg
+    w = weight * float((a[:, [lh, rh, ls, rs]] ** 2).mean())
+    return _pair_signs(sg, a, z, np.array([[lh, rh, ls, rs]]), (w * bad)[:, None, :], prior)
+
+
 def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L: np.ndarray,
                 skeleton: Skeleton, knees: np.ndarray, hips: tuple[int, int], prior: float, weight: float = 1.0,
                 margin: float = 0.1, seen: np.ndarray | None = None) -> np.ndarray:
@@ -368,41 +443,75 @@ def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L
     return _pair_signs(sg, a, z, idx, extra, prior)
 
 
+def _sign_combos(n: int) -> np.ndarray:
+    """``(2^n, n)`` every depth-sign combination of ``n`` bones (n = 2: :data:`_COMBOS`)."""
+    return np.array(list(itertools.product((1.0, -1.0), repeat=n)))
+
+
 def _pair_signs(sg: np.ndarray, a: np.ndarray, z: np.ndarray, idx: np.ndarray, extra: np.ndarray,
                 prior: float) -> np.ndarray:
-    """Depth signs of bone pairs ``idx`` (k, 2) chosen jointly by a Viterbi pass over frames: the
-    smoothness and the agreement with the current depth ``z`` of :func:`_smooth_signs` for both bones,
-    plus ``extra`` (T, k, 4), the cost of each sign pair of :data:`_COMBOS` per frame; returns ``sg``
-    with those bones' signs replaced."""
-    T, k = len(a), len(idx)
-    ak = a[:, idx]                                                                       # (T, k, 2)
-    zs = _COMBOS[None, None] * ak[:, :, None]                                            # (T, k, 4, 2)
-    w = prior * np.maximum((ak ** 2).mean(0), 1e-12)                                     # (k, 2)
-    unary = ((np.where(z[:, idx] >= 0, 1.0, -1.0)[:, :, None] * _COMBOS[None, None] < 0) * w[:, None]).sum(-1)
-    unary = unary + extra                                                                # (T, k, 4)
-    # transition costs of every frame at once: state (c_{t-2}, c_{t-1}) -> c_t, (T-2, k, 4, 4, 4)
-    d = zs[2:, :, None, None] - 2 * zs[1:-1, :, None, :, None] + zs[:-2, :, :, None, None]
-    step = (d ** 2).sum(-1) + unary[2:, :, None, None]
-    cost = unary[0][:, :, None] + unary[1][:, None, :]                                   # (k, 4, 4)
-    back = np.zeros((T, k, 4, 4), dtype=np.int8)
-    for t in range(2, T):
-        tot = cost[..., None] + step[t - 2]                                              # (k, i, j, l)
-        back[t] = tot.argmin(1)
-        cost = tot.min(1)
+    """Depth signs of bone groups ``idx`` (k, n) chosen jointly by a Viterbi pass over frames: the
+    smoothness and the agreement with the current depth ``z`` of :func:`_smooth_signs` for every bone,
+    plus ``extra`` (T, k, 2^n), the cost of each sign combination of :func:`_sign_combos` per frame
+    (pairs: :data:`_COMBOS`); returns ``sg`` with those bones' signs replaced."""
+    T, (k, n) = len(a), idx.shape
+    combos = _sign_combos(n)
+    C = len(combos)
+    ak = a[:, idx]                                                                       # (T, k, n)
+    zs = combos[None, None] * ak[:, :, None]                                             # (T, k, C, n)
+    w = prior * np.maximum((ak ** 2).mean(0), 1e-12)                                     # (k, n)
+    unary = ((np.where(z[:, idx] >= 0, 1.0, -1.0)[:, :, None] * combos[None, None] < 0) * w[:, None]).sum(-1)
+    unary = unary + extra                                                                # (T, k, C)
+    cost = unary[0][:, :, None] + unary[1][:, None, :]                                   # (k, C, C)
+    back = np.zeros((T, k, C, C), dtype=np.int8)
+    block = max(1, 2_000_000 // (k * C ** 3 * n))        # frames whose transition costs are computed at once
+    for t0 in range(2, T, block):
+        t1 = min(T, t0 + block)
+        # transition costs, state (c_{t-2}, c_{t-1}) -> c_t: (frames, k, C, C, C)
+        # axes (frames, k, j, l, i): the reduced state i = c_{t-2} last, so that the reductions are contiguous
+        d = zs[t0:t1, :, None, :, None] - 2 * zs[t0 - 1:t1 - 1, :, :, None, None] + zs[t0 - 2:t1 - 2, :, None, None, :]
+        step = (d ** 2).sum(-1) + unary[t0:t1, :, None, :, None]
+        for t in range(t0, t1):
+            tot = cost.swapaxes(1, 2)[:, :, None, :] + step[t - t0]                      # (k, j, l, i)
+            back[t] = tot.argmin(-1)
+            cost = tot.min(-1)                                                           # (k, j, l)
     kk = np.arange(k)
     c = np.zeros((T, k), dtype=np.int64)
     f = cost.reshape(k, -1).argmin(1)
-    c[T - 2], c[T - 1] = f // 4, f % 4
+    c[T - 2], c[T - 1] = f // C, f % C
     for t in range(T - 1, 1, -1):
         c[t - 2] = back[t][kk, c[t - 1], c[t]]
     out = sg.copy()
-    out[:, idx] = _COMBOS[c]
+    out[:, idx] = combos[c]
     return out
 
 
+def _mirror_lengths(L: np.ndarray, lower: np.ndarray, seen_full: np.ndarray, pairs, keep: float) -> np.ndarray:
+    """Sequence bone lengths ``L`` (b,) with a person's left and right bones of one length: a bone
+    never seen near its full length in the image (``seen_full`` False: its length is the biased 3D
+    median) takes its mirror's where that one was; then no bone is shorter than ``lower``, its
+    observed image length's 90th percentile (a projection only shortens a bone).  ``pairs``: the
+    skeleton's ``bone_pairs``; ``keep`` in [0, 1] blends the result with ``L`` (the image lengths
+    are evidence only while the 2D noise is low: the caller passes ``obs_weight ** 4``).
+
+    Measured (first walk of each of the 24 CMU subjects other than 35, path 0, PA-MPJPE): clean
+    26.64 -> 25.93 mm (the mirror's length alone 26.12, the lower bound alone 26.37), 10 % missing
+    30.90 -> 30.20; applied in full at 5 % noise it cost 44.19 -> 44.86, hence ``keep``.
+    """
+    out = L.copy()
+    for i, j in pairs:
+        if seen_full[i] and not seen_full[j]:
+            out[j] = L[i]
+        elif seen_full[j] and not seen_full[i]:
+            out[i] = L[j]
+    out = np.maximum(out, lower)
+    return keep * out + (1.0 - keep) * L
+
+
 def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: float, obs_weight: float,
-               sigma_len: float = 0.0, knees: tuple[np.ndarray, tuple[int, int], np.ndarray] | None = None,
-               knee_weight: float = 1.0):
+               sigma_len: float = 0.0,
+               knees: tuple[np.ndarray, tuple[int, int], np.ndarray, tuple[int, int, int, int] | None] | None = None,
+               knee_weight: float = 1.0, mirror: bool = True):
     """Move every tree bone along its camera's viewing axis towards its sequence length (Prop. 1).
 
     In each frame's camera frame (rows r1, r2, r3 = r1 x r2; ``X`` in world units, ``s`` the
@@ -414,11 +523,13 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     ``l`` of a bone seen near its full length in the image (95th percentile of its observed
     image-plane lengths at least 0.9 x its median current 3D length) is that percentile, at most
     1.03 x the median; otherwise it is the median, raised to the 90th percentile (a projection only
-    shortens a bone).  Image-plane lengths are corrected for the noise ``sigma_len`` (2D noise in
-    the units of ``X``): ``sqrt(|b_xy|^2 - 4 sigma_len^2)``.  With
-    ``knees`` = (:func:`knee_hinges` rows, the hip joints, which rows are elbows), the signs of each
-    leg's thigh and shin and each arm's upper arm and forearm are chosen together (:func:`_knee_signs`,
-    weight ``knee_weight``).
+    shortens a bone), or with ``mirror`` its mirror bone's length if that one was seen
+    (:func:`_mirror_lengths`).
+    Image-plane lengths are corrected for the noise ``sigma_len`` (2D noise in the units of ``X``):
+    ``sqrt(|b_xy|^2 - 4 sigma_len^2)``.  With ``knees`` = (:func:`knee_hinges` rows, the hip joints,
+    which rows are elbows, :func:`_twist_bones`), the signs of each leg's thigh and shin and each arm's
+    upper arm and forearm are chosen together (:func:`_knee_signs`, weight ``knee_weight``), then the
+    two shoulders' (:func:`_twist_signs`).
     """
     R = camera_rotation(K)                               # (T, 3, 3)
     Xc = X @ np.swapaxes(R, 1, 2)                        # camera-frame poses
@@ -442,7 +553,11 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     # 0.8 instead of 0.9 broke the test quadruped: 23.0 -> 39.3 mm).  A bone that never does (pointing
     # at the camera throughout) keeps max(median, 90th percentile).
     q95 = np.nan_to_num(q95, nan=0.0)
-    L = np.where(q95 >= 0.9 * med3, np.minimum(q95, 1.03 * med3), np.maximum(med3, np.nan_to_num(q90, nan=0.0)))
+    seen_full = q95 >= 0.9 * med3
+    q90 = np.nan_to_num(q90, nan=0.0)
+    L = np.where(seen_full, np.minimum(q95, 1.03 * med3), np.maximum(med3, q90))
+    if mirror:
+        L = _mirror_lengths(L, q90, seen_full, skeleton.bone_pairs, obs_weight ** 4)
     z = b3[..., 2]
     a = np.sqrt(np.maximum(L ** 2 - lxy2, 0.0))
     sg = _smooth_signs(a, z, sign_prior)
@@ -452,6 +567,10 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
         # the shape step's guess (10 % missing, first walk of the 24 subjects other than 35: 32.75 -> 30.90 mm)
         seen = (both[:, rows[:, 0]] & both[:, rows[:, 1]]).astype(np.float64)
         sg = _knee_signs(sg, a, bxy, z, L, skeleton, rows, knees[1], sign_prior, knee_weight, seen=seen)
+        if knees[3] is not None:
+            # like the arms' kept signs, evidence only while the 2D noise is low
+            sg = _twist_signs(sg, a, bxy, z, knees[3], sign_prior, knee_weight * obs_weight ** 4,
+                              seen=both[:, list(knees[3])].all(1))
     dz = sg * a
     # the limbs' pull towards the current depth keeps the chosen sign: towards -z it would undo the
     # hinge decision wherever a bone is near the image plane.  (Measured on walk35, every 3rd walk,

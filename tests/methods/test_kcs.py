@@ -128,6 +128,59 @@ def test_the_knee_rule_of_the_depth_signs_is_what_helps_the_legs():
     assert errs[:, 0].mean() < errs[:, 1].mean() - 3.0
 
 
+def test_mirror_lengths_take_the_seen_side_and_never_go_below_the_image_length():
+    from monocap.methods.kcs import _mirror_lengths
+    L = np.array([0.30, 0.40, 0.20, 0.25])
+    lower = np.array([0.10, 0.10, 0.22, 0.10])
+    seen_full = np.array([True, False, False, False])
+    pairs = ((0, 1), (2, 3))
+    out = _mirror_lengths(L, lower, seen_full, pairs, keep=1.0)
+    # bone 1 was never seen near full length: its mirror's; neither of pair (2, 3) was: unchanged,
+    # but bone 2 is never shorter than its image length
+    assert out.tolist() == pytest.approx([0.30, 0.30, 0.22, 0.25])
+    assert L.tolist() == [0.30, 0.40, 0.20, 0.25]                  # the input is not modified
+    assert _mirror_lengths(L, lower, seen_full, pairs, keep=0.0).tolist() == pytest.approx(L.tolist())
+    assert _mirror_lengths(L, lower, seen_full, pairs, keep=0.5)[1] == pytest.approx(0.35)
+    both_seen = np.array([True, True, False, False])
+    assert _mirror_lengths(L, lower, both_seen, pairs, keep=1.0)[:2].tolist() == pytest.approx([0.30, 0.40])
+
+
+def test_twist_bones_and_the_joint_sign_choice():
+    from monocap.methods.kcs import _pair_signs, _smooth_signs, _twist_bones, _twist_signs
+    from monocap.skeleton import get_skeleton
+    for name in ("h36m17", "mpii16"):
+        sk = get_skeleton(name)
+        names = [tuple(sk.joints[j] for j in sk.bones[b]) for b in _twist_bones(sk)]
+        assert [n[1] for n in names] == ["LHip", "RHip", "LShoulder", "RShoulder"], name
+    _, arm = _arm()
+    assert _twist_bones(arm) is None
+    # four bones: hips (0, 1), shoulders (2, 3).  The hip line points away from the camera in every
+    # frame (left hip behind, right in front); the shoulders cross the image plane at frames 0, 20 and
+    # 40, and their current depths say the shoulder line points the other way in frames 21..39 -- a
+    # torso twisted by 180 degrees there
+    T = 40
+    t = np.arange(T)
+    a = np.full((T, 4), 0.1)
+    a[:, 2:] *= np.abs(np.sin(np.pi * t / 20))[:, None]
+    z = np.tile([1.0, -1.0, 1.0, -1.0], (T, 1)) * a
+    z[21:, 2:] *= -1
+    bxy = np.full((T, 4, 2), 0.02)
+    sg = _smooth_signs(a, z, 0.01)
+    # each bone on its own follows its current depth (a sign change where it crosses the image plane is
+    # smooth); the joint choice without a cost is the same
+    assert (sg[21:, 2] == -1).all() and (sg[1:20, 2] == 1).all()
+    assert np.array_equal(_pair_signs(sg, a, z, np.array([[0, 1, 2, 3]]), np.zeros((T, 1, 16)), 0.01), sg)
+    out = _twist_signs(sg, a, bxy, z, (0, 1, 2, 3), 0.01, weight=1.0)
+    assert (out * z)[:, :2].min() > 0                    # the hips keep theirs
+    # (without the V cost both shoulders went to the same side, -/- then +/+, which dodged the line rule)
+    assert (out[1:20, 2:] == [1, -1]).all() and (out[21:, 2:] == [1, -1]).all()
+    # no weight, or the frames unobserved: nothing changes
+    assert np.array_equal(_twist_signs(sg, a, bxy, z, (0, 1, 2, 3), 0.01, weight=0.0), sg)
+    seen = np.ones(T, dtype=bool)
+    seen[20:] = False
+    assert np.array_equal(_twist_signs(sg, a, bxy, z, (0, 1, 2, 3), 0.01, weight=1.0, seen=seen), sg)
+
+
 def test_knee_hinges_read_the_bend_direction_from_the_initial_pose():
     from monocap.methods.kcs import knee_hinges
     from monocap.skeleton import get_skeleton

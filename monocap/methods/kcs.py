@@ -33,6 +33,7 @@ bone lengths themselves.
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import time
 import warnings
@@ -97,8 +98,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             the depth when choosing each bone's depth sign.
         knee_weight: bone step, weight of "a knee or elbow does not bend backwards" when choosing the
             limbs' depth signs (:func:`_knee_signs`; skeletons without knees are unaffected), and of
-            "the shoulder line does not face the other way from the hip line" for the shoulders'
-            (:func:`_twist_signs`); 0 = off.  Applied in the ``"constant"`` camera regime only.
+            "the shoulder line does not face the other way from the hip line" for the hips' and the
+            shoulders' (:func:`_twist_signs`); 0 = off.  Applied in the ``"constant"`` camera regime only.
         camera_regime: ``"constant"`` (the person's image scale is constant: scales are smoothed
             over 30 frames and ``length_slack`` is used as given), ``"varying"`` (perspective
             camera, person moving in depth: scales smoothed over 2 frames, 10 x ``length_slack``),
@@ -287,7 +288,17 @@ def _smooth_signs(a: np.ndarray, zref: np.ndarray, prior: float) -> np.ndarray:
     return sg[idx]
 
 
-_COMBOS = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, 1.0], [-1.0, -1.0]])      # (thigh, shin) depth signs
+
+
+@functools.lru_cache(maxsize=None)
+def _sign_combos(n: int) -> np.ndarray:
+    """``(2^n, n)`` every depth-sign combination of ``n`` bones, read-only (built once per ``n``)."""
+    c = np.array(list(itertools.product((1.0, -1.0), repeat=n)))
+    c.flags.writeable = False
+    return c
+
+
+_COMBOS = _sign_combos(2)          # (thigh, shin) depth signs: ++, +-, -+, --
 
 
 def _hip_axis_joints(skeleton: Skeleton) -> tuple[int, int] | None:
@@ -365,8 +376,8 @@ def _twist_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, 
     ``obs_weight ** 4`` as the arms are): clean 26.07 -> 24.91 mm, 10 % missing 30.20 -> 27.88 (worst
     subject 59.11 -> 44.67), 5 % noise unchanged, 44.18 (the weight falls below its cut-off there; in
     full, shoulders only: 44.19 -> 49.28, one subject 96.5); without the ``vee`` cost 25.63 / 28.67 /
-    44.18, with ``vee`` 0.7 24.91 / 27.88 / 44.18 (0.5: 25.69 / 28.50).  Choosing only the shoulders' signs
-    against the hips' (25.50 / 28.89 on the same walks) broke the embedded walk's side view at 10 %
+    44.18, with ``vee`` 0.7 24.91 / 27.88 / 44.18 (0.5: 25.69 / 28.50).  Choosing only the
+    shoulders' signs against the hips' (25.50 / 28.89 on the same walks) broke the embedded walk's side view at 10 %
     missing (seed 1, 29.0 -> 46.2 mm): where the hips' signs were wrong the shoulders followed them,
     and the shoulders' lengths, never seen in the image, collapsed to half.
     """
@@ -443,9 +454,6 @@ def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L
     return _pair_signs(sg, a, z, idx, extra, prior)
 
 
-def _sign_combos(n: int) -> np.ndarray:
-    """``(2^n, n)`` every depth-sign combination of ``n`` bones (n = 2: :data:`_COMBOS`)."""
-    return np.array(list(itertools.product((1.0, -1.0), repeat=n)))
 
 
 def _pair_signs(sg: np.ndarray, a: np.ndarray, z: np.ndarray, idx: np.ndarray, extra: np.ndarray,

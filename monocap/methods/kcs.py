@@ -288,8 +288,6 @@ def _smooth_signs(a: np.ndarray, zref: np.ndarray, prior: float) -> np.ndarray:
     return sg[idx]
 
 
-
-
 @functools.lru_cache(maxsize=None)
 def _sign_combos(n: int) -> np.ndarray:
     """``(2^n, n)`` every depth-sign combination of ``n`` bones, read-only (built once per ``n``)."""
@@ -381,30 +379,31 @@ def _twist_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, 
     missing (seed 1, 29.0 -> 46.2 mm): where the hips' signs were wrong the shoulders followed them,
     and the shoulders' lengths, never seen in the image, collapsed to half.
     """
-    lh, rh, ls, rs = bones
+    four = list(bones)                                    # left hip, right hip, left shoulder, right shoulder
     if weight < 1e-3:                                     # 10 x less than a sign disagreement (prior 0.01): nothing
         return sg
     combos = _sign_combos(4)                                                                # (16, 4)
-    zc = combos[None] * a[:, [lh, rh, ls, rs], None].swapaxes(1, 2)                         # (T, 16, 4)
+    a4, bxy4 = a[:, four], bxy[:, four]                                                     # (T, 4), (T, 4, 2)
+    zc = combos[None] * a4[:, None]                                                         # (T, 16, 4)
     zh, zsh = zc[..., 0] - zc[..., 1], zc[..., 2] - zc[..., 3]                              # (T, 16) line depths
-    hxy2 = ((bxy[:, lh] - bxy[:, rh]) ** 2).sum(-1)[:, None]
-    sxy2 = ((bxy[:, ls] - bxy[:, rs]) ** 2).sum(-1)[:, None]
+    hxy2 = ((bxy4[:, 0] - bxy4[:, 1]) ** 2).sum(-1)[:, None]
+    sxy2 = ((bxy4[:, 2] - bxy4[:, 3]) ** 2).sum(-1)[:, None]
     bad = ((np.sign(zh) != np.sign(zsh)) & (np.abs(zh) > deep * np.sqrt(hxy2 + zh ** 2))
            & (np.abs(zsh) > deep * np.sqrt(sxy2 + zsh ** 2)))
     # nor may both bones of a pair leave the image plane steeply on the same side (a V of less than 90
     # degrees where the hips or the clavicles are nearly one line): that would dodge the rule above
-    steep = np.abs(zc) > vee * np.sqrt((bxy[:, [lh, rh, ls, rs]] ** 2).sum(-1)[:, None] + zc ** 2)   # (T, 16, 4)
+    steep = np.abs(zc) > vee * np.sqrt((bxy4 ** 2).sum(-1)[:, None] + zc ** 2)             # (T, 16, 4)
     bad |= (((zc[..., 0] * zc[..., 1] > 0) & steep[..., 0] & steep[..., 1])
             | ((zc[..., 2] * zc[..., 3] > 0) & steep[..., 2] & steep[..., 3]))
     if seen is not None:                                  # (T,): 0 where one of the four bones was not observed
         bad = bad & seen[:, None]
     # the current signs are the optimum without the rule (per-bone Viterbi): if they break it nowhere,
     # they are the optimum with it too
-    cur = ((sg[:, [lh, rh, ls, rs], None] * combos.T[None]) > 0).all(1)                   # (T, 16) one-hot
+    cur = ((sg[:, four, None] * combos.T[None]) > 0).all(1)                                # (T, 16) one-hot
     if not bad[cur].any():
         return sg
-    w = weight * float((a[:, [lh, rh, ls, rs]] ** 2).mean())
-    return _pair_signs(sg, a, z, np.array([[lh, rh, ls, rs]]), (w * bad)[:, None, :], prior)
+    w = weight * float((a4 ** 2).mean())
+    return _pair_signs(sg, a, z, np.array([four]), (w * bad)[:, None, :], prior)
 
 
 def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L: np.ndarray,
@@ -452,8 +451,6 @@ def _knee_signs(sg: np.ndarray, a: np.ndarray, bxy: np.ndarray, z: np.ndarray, L
     if seen is not None:                                     # (T, k): 0 where a hinge's bend is not evidence
         extra = extra * seen[:, :, None]
     return _pair_signs(sg, a, z, idx, extra, prior)
-
-
 
 
 def _pair_signs(sg: np.ndarray, a: np.ndarray, z: np.ndarray, idx: np.ndarray, extra: np.ndarray,

@@ -56,6 +56,9 @@ def add_train_parser(sub) -> None:
                    help="which generator the model file holds: the last one, or the one of the validation step "
                         "with the lowest PA-MPJPE on the training data's validation frames (val), on --val-3d "
                         "(held-out) or the mean of both (both)")
+    q.add_argument("--ema-half-life", type=non_negative, default=0.0, metavar="STEPS",
+                   help="keep an exponential moving average of the generator's weights with this half-life in "
+                        "steps, and validate, select and write it instead of the raw generator (0 = off)")
     q.add_argument("--lr-decay-epochs", default="5,10,15", help="divide the learning rate by 10 after these epochs")
     q.add_argument("--critic-steps", type=count, default=1, help="critic updates per generator update")
     q.add_argument("--no-kcs", action="store_true", help="critic without the KCS path (thesis ablation)")
@@ -169,7 +172,7 @@ def cmd_train(args) -> int:
                        critic_steps=args.critic_steps, norm=args.norm, joint_weights=args.joint_weights,
                        dropout=args.dropout, w_sym=args.w_sym, mirror=args.mirror, seed=args.seed, max_minutes=args.max_minutes, val_every=args.val_every,
                        checkpoint_every=args.checkpoint_every, threads=args.threads, half=not args.float32,
-                       select=SELECT[args.select])
+                       select=SELECT[args.select], ema_half_life=args.ema_half_life)
     info = {"data": data_info, "command": "monocap " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
             "torch": __import__("torch").__version__}
     summary = train_repnet(ts.poses_3d, ts.keypoints_2d, ts.visible, sk, out, model_cfg=mcfg, cfg=tcfg,

@@ -179,17 +179,22 @@ def _opt_state(tensors: dict, prefix: str, groups: list) -> dict:
 
 
 def save_checkpoint(path, generator: PoseCameraNet, critic: Critic, opt_g, opt_d, generator_rng: torch.Generator,
-                    *, skeleton, ignored_joints, position: dict, info: dict) -> None:
+                    *, skeleton, ignored_joints, position: dict, info: dict, ema: torch.nn.Module | None = None) -> None:
+    """The training state; ``ema``, the generator's weight average
+    (``torch.optim.swa_utils.AveragedModel``), under the prefix ``ema`` when given."""
     header = model_header(FORMAT + "-checkpoint", VERSION, generator.cfg.to_dict(), skeleton, ignored_joints,
-                          "float32", position=position, info=info)
-    save_state(path, header, {"gen": generator, "critic": critic},
-               {"optg": ("groups_g", opt_g), "optd": ("groups_d", opt_d)}, generator_rng.get_state())
+                          "float32", position=position, info=info, ema=ema is not None)
+    modules = {"gen": generator, "critic": critic, **({"ema": ema} if ema is not None else {})}
+    save_state(path, header, modules, {"optg": ("groups_g", opt_g), "optd": ("groups_d", opt_d)},
+               generator_rng.get_state())
 
 
 def load_checkpoint(path, generator: PoseCameraNet, critic: Critic, opt_g, opt_d,
-                    generator_rng: torch.Generator) -> dict:
-    """Restore everything :func:`save_checkpoint` wrote; returns the header (with ``position``)."""
+                    generator_rng: torch.Generator, *, ema: torch.nn.Module | None = None) -> dict:
+    """Restore everything :func:`save_checkpoint` wrote; returns the header (with ``position``;
+    ``header["ema"]`` says whether the file held a weight average, restored into ``ema`` if given)."""
     header = read_checkpoint(path, generator.cfg.to_dict())
-    generator_rng.set_state(load_state(path, header, {"gen": generator, "critic": critic},
+    modules = {"gen": generator, "critic": critic, **({"ema": ema} if ema is not None and header.get("ema") else {})}
+    generator_rng.set_state(load_state(path, header, modules,
                                        {"optg": ("groups_g", opt_g), "optd": ("groups_d", opt_d)}))
     return header

@@ -22,6 +22,14 @@ at the validation step where the mean of those keys was lowest, not the last one
 step is one draw of a fluctuating process).  The best generator so far is also written next to
 the checkpoint (``<checkpoint>.best``) each time it improves, so a run that is stopped or resumed
 keeps it.  Choose the keys before training, on validation data, never on test subjects.
+
+**Weight averaging** (``ema_half_life`` > 0, steps): the trainer also keeps an exponential moving
+average of the generator's weights (``torch.optim.swa_utils.AveragedModel``, updated after every
+generator step, decay ``0.5 ** (1 / ema_half_life)``), the usual remedy for a GAN generator that
+keeps moving around a good solution (Yazıcı et al., ICLR 2019).  Validation, model selection and
+the written model then use the averaged generator; the log also shows the raw generator's
+numbers (``raw_val_...``).  The average is part of the checkpoint; resuming a checkpoint written
+without one starts the average at the resumed step.
 """
 from __future__ import annotations
 
@@ -66,13 +74,14 @@ class TrainConfig(RunOptions):
     w_sym: float = 0.0
     mirror: bool = False
     select: tuple[str, ...] = ()
+    ema_half_life: float = 0.0
 
     def __post_init__(self):
         if self.norm not in ("l1", "fro"):
             raise ValueError(f"norm must be 'l1' or 'fro', got {self.norm!r}")
         if self.joint_weights not in ("released", "uniform"):
             raise ValueError(f"joint_weights must be 'released' or 'uniform', got {self.joint_weights!r}")
-        if self.batch_size < 2 or self.epochs <= 0 or self.critic_steps < 1 or self.w_sym < 0:
+        if self.batch_size < 2 or self.epochs <= 0 or self.critic_steps < 1 or self.w_sym < 0 or self.ema_half_life < 0:
             raise ValueError(f"invalid TrainConfig {self}")
         self.select = tuple(self.select)
 
@@ -176,16 +185,20 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
     opt_g = torch.optim.Adam(gen.parameters(), lr=cfg.lr, betas=betas)
     opt_d = torch.optim.Adam(critic.parameters(), lr=cfg.lr, betas=betas)
     rng = torch.Generator().manual_seed(cfg.seed)
+    ema = _averaged(gen, cfg.ema_half_life)
     M, N, B = len(data.w2d), len(data.poses3d), cfg.batch_size
     loop = TrainingLoop(cfg, M, ckpt, log=log, progress=progress)
     info = dict(info or {})
     best_path = Path(str(ckpt) + ".best")
     best: dict = {}
     if resume:
-        h = loop.resume(lambda path: load_checkpoint(path, gen, critic, opt_g, opt_d, rng))
+        h = loop.resume(lambda path: load_checkpoint(path, gen, critic, opt_g, opt_d, rng, ema=ema))
         best = dict(h["info"].get("best") or {})
         if best and not best_path.is_file():
             raise InputError(f"--resume: the checkpoint's best model {best_path} is missing")
+        if ema is not None and not h.get("ema"):
+            ema.update_parameters(gen)
+            log(f"the checkpoint has no weight average: it starts at step {loop.step}")
     vsets = {"": validation} if validation is not None else {}
     vsets.update({f"{k}_": v for k, v in (extra_validation or {}).items()})
     keys = [f"val_{k}pa_mpjpe_mm" for k in vsets]
@@ -198,29 +211,41 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
 
     ej = np.arange(J) if eval_joints is None else np.asarray(eval_joints)
 
-    def validate() -> dict:
+    def scores(net: PoseCameraNet, prefix: str = "") -> dict:
         rec: dict = {}
-        gen.eval()
+        was_training = net.training
+        net.eval()
         for name, (Wv, Vv, Gv) in vsets.items():
             with torch.inference_mode():
-                X = gen(torch.as_tensor(Wv, dtype=torch.float32)
+                X = net(torch.as_tensor(Wv, dtype=torch.float32)
                         * torch.as_tensor(Vv > 0, dtype=torch.float32)[..., None])[0]
             X = X.double().numpy() / model_cfg.pose_scale
-            rec[f"val_{name}pa_mpjpe_mm"] = float(pa_mpjpe(X[:, ej], Gv[:, ej]).mean())
+            rec[f"{prefix}val_{name}pa_mpjpe_mm"] = float(pa_mpjpe(X[:, ej], Gv[:, ej]).mean())
             if not name:
-                rec["val_symmetry_mm"] = float(symmetry_error(X, skeleton).mean())
-        gen.train()
+                rec[f"{prefix}val_symmetry_mm"] = float(symmetry_error(X, skeleton).mean())
+        net.train(was_training)
+        return rec
+
+    def validate() -> dict:
+        # with weight averaging the averaged generator is the one scored, selected and written
+        rec = scores(final_generator())
+        if ema is not None:
+            rec.update(scores(gen, "raw_"))
         if cfg.select:
             score = float(np.mean([rec[k] for k in cfg.select]))
             rec["select"] = score
             if not best or score < best["score"]:
                 best.update(step=loop.step, score=score)
-                save_model(best_path, gen, skeleton=skeleton, ignored_joints=ignored_joints, output_scale=output_scale,
+                save_model(best_path, final_generator(), skeleton=skeleton, ignored_joints=ignored_joints,
+                           output_scale=output_scale,
                            info={**info, "selected": {"step": loop.step, "keys": list(cfg.select), "score": score}})
         return rec
 
+    def final_generator() -> PoseCameraNet:
+        return gen if ema is None else ema.module
+
     def write_checkpoint() -> None:
-        save_checkpoint(ckpt, gen, critic, opt_g, opt_d, rng, skeleton=skeleton, ignored_joints=ignored_joints,
+        save_checkpoint(ckpt, gen, critic, opt_g, opt_d, rng, ema=ema, skeleton=skeleton, ignored_joints=ignored_joints,
                         position=loop.position(),
                         info={**info, "train": _cfg_dict(cfg), "history": loop.history, "best": best})
 
@@ -261,6 +286,8 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         opt_g.zero_grad(set_to_none=True)
         loss_g.backward()
         opt_g.step()
+        if ema is not None:
+            ema.update_parameters(gen)
         for p in critic.parameters():
             p.requires_grad_(True)
         if not all(math.isfinite(float(v.detach())) for v in (loss_d, loss_g)):
@@ -275,15 +302,28 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
                        save_checkpoint=write_checkpoint)
     info.update(loop.summary(_cfg_dict(cfg)))
     info.update({"num_2d": M, "num_3d": N, "stopped": stopped})
+    out_gen = final_generator()
     if best:             # the checkpoint keeps the last state; the model is the selected one
-        gen.load_state_dict(load_model(best_path)[0].state_dict())
+        out_gen = load_model(best_path)[0]
         info["selected"] = {"step": best["step"], "epoch": round(best["step"] / loop.steps_per_epoch, 3),
                             "keys": list(cfg.select), "score": best["score"]}
-        log(f"selected the generator of step {best['step']} (mean of {', '.join(cfg.select)}: {best['score']:.2f})")
-    save_model(out_path, gen, skeleton=skeleton, ignored_joints=ignored_joints, info=info, half=cfg.half,
+        log(f"selected the {'averaged ' if ema is not None else ''}generator of step {best['step']} "
+            f"(mean of {', '.join(cfg.select)}: {best['score']:.2f})")
+    save_model(out_path, out_gen, skeleton=skeleton, ignored_joints=ignored_joints, info=info, half=cfg.half,
                output_scale=output_scale)
     loop.wrote(out_path)
     return info
+
+
+def _averaged(gen: PoseCameraNet, half_life: float):
+    """The exponential moving average of ``gen``'s weights (None for ``half_life`` 0), started at its
+    current weights."""
+    if half_life <= 0:
+        return None
+    from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+    ema = AveragedModel(gen, multi_avg_fn=get_ema_multi_avg_fn(0.5 ** (1.0 / half_life)))
+    ema.update_parameters(gen)
+    return ema
 
 
 def _cfg_dict(cfg: TrainConfig) -> dict:

@@ -143,6 +143,60 @@ def test_resume_continues_exactly(tmp_path):
         assert k == k2 and torch.equal(v, v2), k
 
 
+def test_weight_average_is_the_written_model_and_resumes_exactly(tmp_path):
+    """With ema_half_life the model file holds the exponential moving average of the generator's
+    weights (a checkpoint keeps both), validation scores it (and logs the raw generator's numbers),
+    and a resumed run ends bit-identical to an uninterrupted one."""
+    from monocap.repnet.store import load_checkpoint
+    from monocap.repnet.model import Critic
+    torch.set_num_threads(1)
+    ts = _cmu_training_set(4)
+    kw = dict(batch_size=32, lr=5e-4, lr_decay_epochs=(1,), val_every=10, checkpoint_every=10**6, seed=3,
+              half=False, ema_half_life=5.0)
+    run = dict(model_cfg=TINY, validation=ts.validation, progress=False, log=lambda m: None)
+    info = train_repnet(ts.poses_3d, ts.keypoints_2d, ts.visible, SK, tmp_path / "full.safetensors",
+                        cfg=TrainConfig(epochs=2, **kw), **run)
+    assert {"val_pa_mpjpe_mm", "raw_val_pa_mpjpe_mm", "raw_val_symmetry_mm"} <= set(info["history"][-1])
+    assert info["train"]["ema_half_life"] == 5.0
+    # the file's weights are the average, not the last generator; the checkpoint holds both
+    gen, critic = PoseCameraNet(TINY), Critic(TINY, SK.C)
+    from torch.optim.swa_utils import AveragedModel
+    ema = AveragedModel(PoseCameraNet(TINY))
+    opt_g, opt_d = torch.optim.Adam(gen.parameters()), torch.optim.Adam(critic.parameters())
+    h = load_checkpoint(tmp_path / "full.safetensors.ckpt", gen, critic, opt_g, opt_d, torch.Generator(), ema=ema)
+    assert h["ema"] is True and int(ema.n_averaged) == h["position"]["step"] + 1
+    written, _ = load_model(tmp_path / "full.safetensors")
+    for k, v in written.state_dict().items():
+        assert torch.equal(v, ema.module.state_dict()[k]), k
+    assert not all(torch.equal(v, gen.state_dict()[k]) for k, v in written.state_dict().items())
+    # resume: bit-identical to the uninterrupted run
+    train_repnet(ts.poses_3d, ts.keypoints_2d, ts.visible, SK, tmp_path / "half.safetensors",
+                 cfg=TrainConfig(epochs=1, **kw), **run)
+    (tmp_path / "half.safetensors.ckpt").rename(tmp_path / "resumed.safetensors.ckpt")
+    train_repnet(ts.poses_3d, ts.keypoints_2d, ts.visible, SK, tmp_path / "resumed.safetensors",
+                 cfg=TrainConfig(epochs=2, **kw), resume=True, **run)
+    b, _ = load_model(tmp_path / "resumed.safetensors")
+    for k, v in written.state_dict().items():
+        assert torch.equal(v, b.state_dict()[k]), k
+
+
+def test_weight_average_update_is_the_exponential_moving_average():
+    """One update of the trainer's average: a <- d a + (1 - d) w with d = 0.5 ** (1 / half_life)."""
+    from monocap.repnet.train import _averaged
+    torch.manual_seed(0)
+    net = PoseCameraNet(TINY)
+    ema = _averaged(net, 4.0)
+    before = {k: v.clone() for k, v in ema.module.state_dict().items()}
+    with torch.no_grad():
+        for p in net.parameters():
+            p.add_(1.0)
+    ema.update_parameters(net)
+    d = 0.5 ** 0.25
+    for k, v in ema.module.state_dict().items():
+        torch.testing.assert_close(v, d * before[k] + (1 - d) * net.state_dict()[k])
+    assert _averaged(net, 0.0) is None
+
+
 def test_weights_round_trip_bit_exactly(tmp_path):
     torch.manual_seed(0)
     net = PoseCameraNet(TINY)
@@ -395,3 +449,34 @@ def test_cli_extra_3d_views_needs_extra_3d_and_h36m(tmp_path, capsys):
     assert "needs --extra-3d" in capsys.readouterr().err
     assert main(base + ["--extra-3d", str(f3)]) == 2
     assert "works with --h36m" in capsys.readouterr().err
+
+
+def test_cli_ema_half_life_selects_among_averaged_generators(tmp_path, capsys):
+    """``--ema-half-life``: the log shows the averaged and the raw generator's validation numbers, the
+    selection and the model file use the average, and a checkpoint written without an average
+    resumes with one started at its step."""
+    from monocap.cli import main
+    from monocap.io.npz import save_monocap_npz
+    P, sk = demo_walk()
+    f3, f2, fv = tmp_path / "p3.npz", tmp_path / "p2.npz", tmp_path / "val.npz"
+    save_monocap_npz(f3, poses_3d=P[:60], skeleton=sk)
+    save_monocap_npz(fv, poses_3d=P[60:], skeleton=sk)
+    W = np.concatenate([simulate_observations(P[:60], sk, seed=s).keypoints_2d for s in range(6)])
+    save_monocap_npz(f2, keypoints_2d=W, skeleton=sk)
+    model = tmp_path / "m.safetensors"
+    args = ["train", "repnet", "--data-3d", str(f3), "--data-2d", str(f2), "-o", str(model), "--epochs", "2",
+            "--threads", "1", "--no-progress", "--val-every", "2", "--lr", "2e-3", "--val-3d", str(fv),
+            "--select", "held-out", "--float32"]
+    assert main(args) == 0                                   # no average
+    i = args.index("--epochs") + 1
+    assert main(args[:i] + ["4"] + args[i + 1:] + ["--resume", "--ema-half-life", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "the checkpoint has no weight average: it starts at step 22" in out
+    h = load_model(model)[1]["info"]
+    assert h["train"]["ema_half_life"] == 4.0
+    later = [r for r in h["history"] if r["step"] > 22]
+    assert later and all("raw_val_held_out_pa_mpjpe_mm" in r for r in later)
+    assert f"selected the {'averaged ' if h['selected']['step'] > 22 else ''}generator of step" in out
+    a, b = load_model(model)[0], load_model(tmp_path / "m.safetensors.ckpt.best")[0]
+    for (k, v), (_, v2) in zip(a.state_dict().items(), b.state_dict().items()):
+        assert torch.equal(v, v2), k

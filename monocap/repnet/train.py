@@ -196,8 +196,8 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
         best = dict(h["info"].get("best") or {})
         if best and not best_path.is_file():
             raise InputError(f"--resume: the checkpoint's best model {best_path} is missing")
-        if ema is not None and not h.get("ema"):
-            ema.update_parameters(gen)
+        if ema is not None and not h.get("ema"):          # start it at the resumed weights, not the initial ones
+            ema = _averaged(gen, cfg.ema_half_life)
             log(f"the checkpoint has no weight average: it starts at step {loop.step}")
     vsets = {"": validation} if validation is not None else {}
     vsets.update({f"{k}_": v for k, v in (extra_validation or {}).items()})

@@ -180,6 +180,26 @@ def test_weight_average_is_the_written_model_and_resumes_exactly(tmp_path):
         assert torch.equal(v, b.state_dict()[k]), k
 
 
+def test_weight_average_of_a_resumed_run_starts_at_the_resumed_weights(tmp_path):
+    """Resuming a checkpoint written without an average: the average starts at the checkpoint's
+    generator (with a half-life far longer than the run it stays there), not at the fresh
+    network's random initial weights."""
+    torch.set_num_threads(1)
+    ts = _cmu_training_set(4)
+    kw = dict(batch_size=32, lr=5e-4, lr_decay_epochs=(), val_every=10**6, checkpoint_every=10**6, seed=3, half=False)
+    run = dict(model_cfg=TINY, progress=False, log=lambda m: None)
+    train_repnet(ts.poses_3d, ts.keypoints_2d, ts.visible, SK, tmp_path / "a.safetensors", cfg=TrainConfig(epochs=1, **kw), **run)
+    start, _ = load_model(tmp_path / "a.safetensors.ckpt")
+    (tmp_path / "a.safetensors.ckpt").rename(tmp_path / "b.safetensors.ckpt")
+    train_repnet(ts.poses_3d, ts.keypoints_2d, ts.visible, SK, tmp_path / "b.safetensors",
+                 cfg=TrainConfig(epochs=2, ema_half_life=1e9, **kw), resume=True, **run)
+    written, _ = load_model(tmp_path / "b.safetensors")
+    last, _ = load_model(tmp_path / "b.safetensors.ckpt")
+    for k, v in written.state_dict().items():
+        torch.testing.assert_close(v, start.state_dict()[k], atol=1e-6, rtol=0)
+    assert not all(torch.allclose(v, last.state_dict()[k], atol=1e-6) for k, v in written.state_dict().items())
+
+
 def test_weight_average_update_is_the_exponential_moving_average():
     """One update of the trainer's average: a <- d a + (1 - d) w with d = 0.5 ** (1 / half_life)."""
     from monocap.repnet.train import _averaged

@@ -365,12 +365,10 @@ def test_cli_extra_3d_goes_to_the_critic_only(tmp_path, capsys):
     assert "no 'poses_3d'" in capsys.readouterr().err
 
 
-def test_cli_val_3d_selects_the_best_generator(tmp_path, capsys):
-    """``--val-3d`` poses give a second validation number; ``--select`` writes the generator of the
-    validation step with the lowest mean, also kept beside the checkpoint, and a resumed run keeps it."""
-    from monocap.cli import main
+def _cli_val_3d_run(tmp_path, epochs):
+    """Files and arguments of a tiny ``monocap train repnet`` run with ``--val-3d`` / ``--select held-out``:
+    ``(3D file, 2D file, model path, argv)``."""
     from monocap.io.npz import save_monocap_npz
-    from monocap.repnet.store import load_model
     P, sk = demo_walk()
     f3, f2, fv = tmp_path / "p3.npz", tmp_path / "p2.npz", tmp_path / "val.npz"
     save_monocap_npz(f3, poses_3d=P[:60], skeleton=sk)
@@ -378,9 +376,18 @@ def test_cli_val_3d_selects_the_best_generator(tmp_path, capsys):
     W = np.concatenate([simulate_observations(P[:60], sk, seed=s).keypoints_2d for s in range(6)])
     save_monocap_npz(f2, keypoints_2d=W, skeleton=sk)
     model = tmp_path / "m.safetensors"
-    args = ["train", "repnet", "--data-3d", str(f3), "--data-2d", str(f2), "-o", str(model), "--epochs", "4",
+    args = ["train", "repnet", "--data-3d", str(f3), "--data-2d", str(f2), "-o", str(model), "--epochs", str(epochs),
             "--threads", "1", "--no-progress", "--val-every", "2", "--lr", "2e-3", "--val-3d", str(fv),
             "--select", "held-out", "--float32"]
+    return f3, f2, model, args
+
+
+def test_cli_val_3d_selects_the_best_generator(tmp_path, capsys):
+    """``--val-3d`` poses give a second validation number; ``--select`` writes the generator of the
+    validation step with the lowest mean, also kept beside the checkpoint, and a resumed run keeps it."""
+    from monocap.cli import main
+    from monocap.repnet.store import load_model
+    f3, f2, model, args = _cli_val_3d_run(tmp_path, epochs=4)
     assert main(args) == 0
     out = capsys.readouterr().out
     h = load_model(model)[1]["info"]
@@ -476,17 +483,7 @@ def test_cli_ema_half_life_selects_among_averaged_generators(tmp_path, capsys):
     selection and the model file use the average, and a checkpoint written without an average
     resumes with one started at its step."""
     from monocap.cli import main
-    from monocap.io.npz import save_monocap_npz
-    P, sk = demo_walk()
-    f3, f2, fv = tmp_path / "p3.npz", tmp_path / "p2.npz", tmp_path / "val.npz"
-    save_monocap_npz(f3, poses_3d=P[:60], skeleton=sk)
-    save_monocap_npz(fv, poses_3d=P[60:], skeleton=sk)
-    W = np.concatenate([simulate_observations(P[:60], sk, seed=s).keypoints_2d for s in range(6)])
-    save_monocap_npz(f2, keypoints_2d=W, skeleton=sk)
-    model = tmp_path / "m.safetensors"
-    args = ["train", "repnet", "--data-3d", str(f3), "--data-2d", str(f2), "-o", str(model), "--epochs", "2",
-            "--threads", "1", "--no-progress", "--val-every", "2", "--lr", "2e-3", "--val-3d", str(fv),
-            "--select", "held-out", "--float32"]
+    f3, f2, model, args = _cli_val_3d_run(tmp_path, epochs=2)
     assert main(args) == 0                                   # no average
     i = args.index("--epochs") + 1
     assert main(args[:i] + ["4"] + args[i + 1:] + ["--resume", "--ema-half-life", "4"]) == 0

@@ -105,7 +105,7 @@ def test_detect_extra_has_a_python_marker():
 
 def test_demo_explains_a_learned_lifter_behind_its_baseline(capsys):
     pytest.importorskip("torch")
-    # measured: supervised 109.3 mm against the baseline's 51.4 (seed 0); RepNet 26.8, KCS 17.1
+    # measured: supervised 109.3 mm against the baseline's 51.4 (seed 0); RepNet 29.3, KCS 17.1
     assert main(["demo", "--method", "supervised"]) == 0
     line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("PA-MPJPE"))
     err, base = (float(v) for v in re.findall(r"PA-MPJPE ([\d.]+) mm \(baseline mean-pose depth: ([\d.]+) mm", line)[0])

@@ -271,8 +271,9 @@ def test_shipped_model_lifts_the_demo_walk():
         rec = reconstruct_repnet(obs.keypoints_2d, sk, obs.confidence)
         assert rec.poses_3d.shape == (90, 17, 3) and rec.cameras.shape == (90, 2, 3)
         errs.append(pa_mpjpe(rec.poses_3d, P).mean())
-    # measured with the shipped model (MODEL_CARD.md, batch 64): 26.8, 18.2, 31.8 mm for seeds 0-2 (mean 25.6;
-    # the mean-pose-depth baseline 51.4, 21.2, 49.8); the batch-256 model before it 31.2, 29.3, 34.3; the one
+    # measured with the shipped model (MODEL_CARD.md, batch 32, weight-averaged): 29.3, 20.3, 35.4 mm for seeds 0-2
+    # (mean 28.3; the mean-pose-depth baseline 51.4, 21.2, 49.8); the batch-64 model before it 26.8, 18.2, 31.8; the
+    # batch-256 one 31.2, 29.3, 34.3; the one
     # before that 37.1, 24.3, 33.8; the one before CMU poses joined its critic: 80.6 at seed 0
     assert np.mean(errs) < 40.0
 

@@ -235,7 +235,7 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
             score = float(np.mean([rec[k] for k in cfg.select]))
             rec["select"] = score
             if not best or score < best["score"]:
-                best.update(step=loop.step, score=score)
+                best.update(step=loop.step, score=score, averaged=ema is not None)
                 save_model(best_path, final_generator(), skeleton=skeleton, ignored_joints=ignored_joints,
                            output_scale=output_scale,
                            info={**info, "selected": {"step": loop.step, "keys": list(cfg.select), "score": score}})
@@ -306,8 +306,8 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
     if best:             # the checkpoint keeps the last state; the model is the selected one
         out_gen = load_model(best_path)[0]
         info["selected"] = {"step": best["step"], "epoch": round(best["step"] / loop.steps_per_epoch, 3),
-                            "keys": list(cfg.select), "score": best["score"]}
-        log(f"selected the {'averaged ' if ema is not None else ''}generator of step {best['step']} "
+                            "keys": list(cfg.select), "score": best["score"], "averaged": bool(best.get("averaged"))}
+        log(f"selected the {'averaged ' if best.get('averaged') else ''}generator of step {best['step']} "
             f"(mean of {', '.join(cfg.select)}: {best['score']:.2f})")
     save_model(out_path, out_gen, skeleton=skeleton, ignored_joints=ignored_joints, info=info, half=cfg.half,
                output_scale=output_scale)

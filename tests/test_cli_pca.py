@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from monocap.methods.pca.basis import load_basis
@@ -65,6 +66,19 @@ def test_basis_fit_then_reconstruct(walk_input, capsys):
     assert main(["reconstruct", str(inp), "--method", "pca", "--basis", str(bfile), "-o", str(out)]) == 0
     # trained on the test sequence itself (k=4 keeps 99.0 % of its variance): measured 9.6 mm
     assert float(pa_mpjpe(load_monocap_npz(out)["poses_3d"], P).mean()) < 13.0
+    # the prior is stored with the basis and is the reconstruction's default; --prior overrides it
+    assert main(["basis", "fit", str(train), "-k", "12", "--prior", "1e-4", "-o", str(d / "wide.npz")]) == 0
+    assert "k=12, prior 0.0001" in capsys.readouterr().out
+    assert load_basis(d / "wide.npz").prior == 1e-4
+    assert main(["reconstruct", str(inp), "--method", "pca", "--basis", str(d / "wide.npz"), "-o", str(d / "w.npz")]) == 0
+    assert main(["reconstruct", str(inp), "--method", "pca", "--basis", str(d / "wide.npz"), "--prior", "0",
+                 "-o", str(d / "w0.npz")]) == 0
+    assert not np.array_equal(load_monocap_npz(d / "w.npz")["poses_3d"], load_monocap_npz(d / "w0.npz")["poses_3d"])
+    with pytest.raises(SystemExit) as e:
+        main(["basis", "fit", str(train), "--prior", "-1", "-o", str(d / "bad.npz")])
+    assert e.value.code == 2 and "--prior" in capsys.readouterr().err
+    assert not (d / "bad.npz").exists()
+    capsys.readouterr()
     # BVH input (the embedded CMU excerpt, 40 frames at 120 Hz -> 10 at 30 Hz)
     bvh = Path(__file__).parent / "data" / "cmu_35_01_head.bvh"
     assert main(["basis", "fit", str(bvh), "-k", "3", "-o", str(d / "bvh.npz")]) == 0

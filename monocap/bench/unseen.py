@@ -11,6 +11,8 @@ Rows:
 
 * Sec. 4.1 non-periodic (beta = 3) and periodic with k = 6 base poses: the thesis's form, as shipped;
 * the same with k = 10 (the first 6 components are the k = 6 basis: PCA components are nested);
+* the ``walk-wide`` form: k = 30 with the coefficient prior
+  :data:`~monocap.methods.pca.basis.WIDE_PRIOR` (:mod:`monocap.methods.pca.basis`);
 * ``+ person fit``: the Sec. 4.1 result refined with :func:`monocap.refine.fit_person` (the
   person's own constant bone lengths, a tie to the 2D as strong as its noise allows, a weak pull to
   the basis poses);
@@ -34,7 +36,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from ..methods.pca.basis import fit_basis
+from ..methods.pca.basis import WIDE_PRIOR, fit_basis
 from ..methods.pca.styles import StyleBases, fit_style_bases, reconstruct_pca_styles
 from ..cliargs import OneLineParser, count
 from ..metrics import pa_mpjpe
@@ -52,15 +54,18 @@ THESIS_WALK35 = {k: TABLE_4_2[k]["walk35"] for k in ("4.1", "KCS")}
 TUNING_SUBJECTS = ("02", "07", "08", "133")
 CONDITIONS = {"clean": dict(noise_pct=0.0, occlusion=0.0), "10% missing": dict(noise_pct=0.0, occlusion=0.1),
               "noise 5%": dict(noise_pct=5.0, occlusion=0.0)}
+WIDE = "4.1 non-periodic k=30 + prior (walk-wide)"
+WIDE_FIT = "4.1 non-periodic k=30 + prior + person fit"
 ROWS = ("4.1 non-periodic k=6 (thesis, shipped)", "4.1 periodic k=6 (thesis, shipped)",
         "4.1 non-periodic k=10", "4.1 non-periodic k=6 + person fit", "4.1 non-periodic k=10 + person fit",
+        WIDE, WIDE_FIT,
         "4.1 styles k=6", "4.1 styles k=6 + person fit",
         "KCS", "KCS + person fit", "baseline: mean pose aligned", "baseline: mean-pose depth, fitted x/y")
 #: rows run only when ``--rows`` asks for them (one reconstruction per style: about 25x the 4.1 row)
 OPT_IN_ROWS = ("4.1 styles k=6", "4.1 styles k=6 + person fit")
 
 
-def loso_basis(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 10):
+def loso_basis(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 30):
     """The pose basis for test subject ``subject``: PCA of the walks of every other subject except
     subject 35 (the shipped ``walk`` basis's recipe without the test subject)."""
     train = {n: P for t, d in walks.items() if t not in (subject, "35") for n, P in d.items()}
@@ -97,6 +102,7 @@ def _task(item):
     b6 = basis.truncated(6)
     base_fn = {"4.1 non-periodic k=6 (thesis, shipped)": lambda: reconstruct_pca(W, sk, m, basis=b6),
                "4.1 non-periodic k=10": lambda: reconstruct_pca(W, sk, m, basis=basis.truncated(10)),
+               WIDE: lambda: reconstruct_pca(W, sk, m, basis=basis.truncated(30).with_prior(WIDE_PRIOR)),
                "4.1 styles k=6": lambda: reconstruct_pca_styles(W, sk, m, styles=styles),
                "KCS": lambda: reconstruct_kcs(W, sk, m)}
     for label, fn in base_fn.items():
@@ -104,6 +110,7 @@ def _task(item):
     run("4.1 periodic k=6 (thesis, shipped)", lambda: reconstruct_pca_periodic(W, sk, m, basis=b6))
     run("4.1 non-periodic k=6 + person fit", fit("4.1 non-periodic k=6 (thesis, shipped)"))
     run("4.1 non-periodic k=10 + person fit", fit("4.1 non-periodic k=10"))
+    run(WIDE_FIT, fit(WIDE))
     run("4.1 styles k=6 + person fit", fit("4.1 styles k=6"))
     run("KCS + person fit", fit("KCS"))
     run("baseline: mean pose aligned", lambda: reconstruct_mean_pose(W, sk, m))

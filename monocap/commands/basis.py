@@ -7,7 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from ..cliargs import check_output, count, number, positive
+from ..cliargs import check_output, count, non_negative, number, positive
 from ..errors import InputError
 
 __all__ = ["add_parser", "run", "run_classify"]
@@ -21,7 +21,11 @@ def add_parser(sub) -> None:
     q.add_argument("files", nargs="+", help="BVH files (CMU joint set) or monocap .npz files with poses_3d")
     q.add_argument("--skeleton", default="h36m17", help="joint set of the basis (default h36m17); inputs are "
                    "converted to it")
-    q.add_argument("-k", type=count, default=6, help="number of base poses (default 6, thesis Fig. 4.8)")
+    q.add_argument("-k", type=count, default=6, help="number of base poses (default 6, thesis Fig. 4.8; "
+                   "30 with --prior for people the basis never saw, like the shipped walk-wide)")
+    q.add_argument("--prior", type=non_negative, default=0.0,
+                   help="coefficient prior weight (m^2) stored with the basis, the reconstruction's default "
+                        "(default 0 = the thesis; walk-wide: 1e-4)")
     q.add_argument("--fps", type=positive, default=30.0, help="resample BVH files to this rate (default 30)")
     q.add_argument("--no-align", action="store_true", help="do not turn poses to a canonical heading")
     q.add_argument("-o", "--output", required=True, help="output basis .npz (written atomically)")
@@ -54,10 +58,10 @@ def run(args) -> int:
         raise InputError(f"output {str(out)!r} is one of the inputs; choose another name")
     from ..io.poses3d import read_poses_3d
     seqs = [read_poses_3d(f, skel, args.fps) for f in files]
-    b = fit_basis(seqs, skel, args.k, align=not args.no_align, sources=[f.name for f in files])
+    b = fit_basis(seqs, skel, args.k, align=not args.no_align, sources=[f.name for f in files], prior=args.prior)
     save_basis(b, out)
     n = sum(len(s) for s in seqs)
-    print(f"basis: {len(files)} file(s), {n} poses, {skel.name}, k={b.k} "
+    print(f"basis: {len(files)} file(s), {n} poses, {skel.name}, k={b.k}{f', prior {b.prior:g}' if b.prior else ''} "
           f"({100 * b.explained_variance.sum() / b.total_variance:.1f} % of the variance) -> {out}")
     return 0
 

@@ -13,16 +13,17 @@ __all__ = ["add_parser", "run", "run_skeletons"]
 #: baseline scores 115.7 mm there (all 232 sequence-camera pairs, 16 joints without Spine, Spine's 2D
 #: filled midway between Hip and Thorax)
 _H36M_PA_MM = {"repnet": 81.2, "supervised": 60.0}
-#: the demo's options of a method (the pca methods need a basis: the shipped walk one)
-_DEMO_KW = {"pca": {"basis": "walk"}, "pca-periodic": {"basis": "walk"}, "pca-auto": {"basis": "walk"}}
+#: the demo's options of a method (the pca methods need a basis: the shipped walk ones; the demo's walker,
+#: CMU subject 35, is in neither, so the per-frame model gets walk-wide, the form made for new people)
+_DEMO_KW = {"pca": {"basis": "walk-wide"}, "pca-periodic": {"basis": "walk"}, "pca-auto": {"basis": "walk"}}
 
 
 def add_parser(sub) -> None:
     """``monocap demo`` and ``monocap skeletons``."""
     from ..registry import METHODS
     p = sub.add_parser("demo", help="reconstruct the embedded CMU walk from a simulated camera")
-    p.add_argument("--method", choices=sorted(METHODS), default="kcs", help="reconstruction method (pca methods "
-                   "use the shipped walk basis; repnet the shipped model)")
+    p.add_argument("--method", choices=sorted(METHODS), default="kcs", help="reconstruction method (pca uses the "
+                   "shipped walk-wide basis, pca-periodic and pca-auto walk; repnet the shipped model)")
     p.add_argument("--seed", type=non_negative_count, default=0)
     p.add_argument("--noise", type=non_negative, default=0.0, help="noise, %% of the largest 2D range of motion")
     p.add_argument("--missing", type=fraction, default=0.0, help="fraction of missing joints")

@@ -12,11 +12,23 @@ Components are unit vectors in ``R^{3J}`` (``components.reshape(k, -1)`` has ort
 ``theta_l`` is in metres and ``explained_variance[l]`` (m^2) is the variance of ``theta_l`` over
 the training poses.
 
+A basis also carries ``prior`` (m^2, default 0): the weight of a Gaussian prior on the coefficients,
+``prior * sum_l theta_l^2 / explained_variance[l]`` per frame, that the non-periodic reconstruction
+adds to Eq. 4.22 unless told otherwise (:func:`monocap.methods.pca.reconstruct.reconstruct_pca`).
+0 is the thesis's form (k = 6, unregularised coefficients).  Why: a basis pooled over other people
+must have many components to represent a new person (leave-one-subject-out on the CMU walks, true
+poses projected onto the basis: 33.0 mm PA-MPJPE at k = 6, 19.6 at k = 15, 8.1 at k = 30), but
+from 2D alone the extra components only buy depth errors (k = 20 without a prior: 40.8 mm against
+39.5 at k = 6); the prior keeps them at the size the training poses gave them.
+
 Files (``save_basis`` / ``load_basis``) are ``.npz`` archives read without pickle: ``mean`` (J, 3),
 ``components`` (k, J, 3), ``explained_variance`` (k,), ``total_variance`` (), ``skeleton`` (a
-built-in name or skeleton JSON, as in :mod:`monocap.io.npz`), ``sources`` (n,) str.  The shipped
-bases ``walk``, ``run`` and ``jump`` (h36m17, ``monocap/data/basis_*.npz``, built by
-``tools/make_bases.py`` from CMU data) load by name.
+built-in name or skeleton JSON, as in :mod:`monocap.io.npz`), ``sources`` (n,) str, ``prior`` ()
+(absent in files written before it: 0).  The shipped
+bases ``walk``, ``run`` and ``jump`` (h36m17, k = 6, no prior: the thesis's form) and ``walk-wide``
+(the walks of ``walk`` with k = 30 and the coefficient prior :data:`WIDE_PRIOR`: for people the
+basis never saw) are in ``monocap/data/basis_*.npz``, built by ``tools/make_bases.py`` from CMU
+data, and load by name.
 """
 from __future__ import annotations
 
@@ -34,10 +46,13 @@ from ...errors import InputError
 from ...skeleton import Skeleton
 
 __all__ = ["PoseBasis", "fit_basis", "save_basis", "load_basis", "canonical_poses", "SHIPPED_BASES",
-           "check_basis_skeleton"]
+           "check_basis_skeleton", "WIDE_PRIOR"]
 
 #: Names of the bases shipped in ``monocap/data`` (``basis_<name>.npz``).
-SHIPPED_BASES = ("walk", "run", "jump")
+SHIPPED_BASES = ("walk", "run", "jump", "walk-wide")
+#: Coefficient prior weight (m^2) of the shipped wide basis (``walk-wide``: k = 30), chosen on
+#: other subjects' walks (module docstring; docs/bench_unseen.md).
+WIDE_PRIOR = 1e-4
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,6 +67,8 @@ class PoseBasis:
         sources: where the training poses came from (file names / labels).
         total_variance: total variance (m^2, sum over all ``3J`` directions) of the training
             poses, so ``explained_variance.sum() / total_variance`` is the fraction kept.
+        prior: weight (m^2) of the coefficient prior the reconstruction uses by default (module
+            docstring); 0 = none (the thesis).
     """
 
     mean: np.ndarray
@@ -60,6 +77,7 @@ class PoseBasis:
     skeleton: Skeleton
     sources: tuple[str, ...] = ()
     total_variance: float = float("nan")
+    prior: float = 0.0
 
     def __post_init__(self) -> None:
         J = self.skeleton.num_joints
@@ -78,6 +96,13 @@ class PoseBasis:
             object.__setattr__(self, name, a)
         object.__setattr__(self, "sources", tuple(str(s) for s in self.sources))
         object.__setattr__(self, "total_variance", float(self.total_variance))
+        prior = float(self.prior)
+        if not (np.isfinite(prior) and prior >= 0):
+            raise InputError(f"PoseBasis: prior must be a finite weight >= 0, got {self.prior!r}")
+        if prior > 0 and not (ev > 0).all():
+            raise InputError("PoseBasis: a coefficient prior needs every explained_variance > 0; truncate the basis "
+                             "to its components with variance")
+        object.__setattr__(self, "prior", prior)
 
     @property
     def k(self) -> int:
@@ -102,10 +127,16 @@ class PoseBasis:
         if not 1 <= k <= self.k:
             raise InputError(f"truncated: k must be in 1..{self.k}, got {k}")
         return PoseBasis(self.mean, self.components[:k], self.explained_variance[:k], self.skeleton,
-                         self.sources, self.total_variance)
+                         self.sources, self.total_variance, self.prior)
+
+    def with_prior(self, prior: float) -> "PoseBasis":
+        """The same basis with coefficient prior weight ``prior`` (m^2; 0 = none)."""
+        return PoseBasis(self.mean, self.components, self.explained_variance, self.skeleton, self.sources,
+                         self.total_variance, prior)
 
     def __repr__(self) -> str:
-        return f"PoseBasis(skeleton={self.skeleton.name!r}, k={self.k}, sources={len(self.sources)})"
+        extra = f", prior={self.prior:g}" if self.prior else ""
+        return f"PoseBasis(skeleton={self.skeleton.name!r}, k={self.k}, sources={len(self.sources)}{extra})"
 
 
 def hip_pair(skeleton: Skeleton, poses: np.ndarray | None = None) -> tuple[int, int]:
@@ -133,7 +164,7 @@ def canonical_poses(poses: np.ndarray, skeleton: Skeleton) -> np.ndarray:
 
 
 def fit_basis(sequences: Sequence[np.ndarray] | np.ndarray, skeleton: Skeleton, k: int, *, align: bool = True,
-              sources: Sequence[str] = ()) -> PoseBasis:
+              sources: Sequence[str] = (), prior: float = 0.0) -> PoseBasis:
     """PCA pose basis of training poses (Sec. 4.1.6.1).
 
     Args:
@@ -143,8 +174,11 @@ def fit_basis(sequences: Sequence[np.ndarray] | np.ndarray, skeleton: Skeleton, 
         align: make every pose root-relative and turn it to the canonical heading first
             (:func:`canonical_poses`); ``False`` only subtracts the root.
         sources: labels stored with the basis.
+        prior: coefficient prior weight stored with the basis (m^2; 0 = the thesis; the shipped
+            ``walk-wide`` basis: k = 30 with :data:`WIDE_PRIOR`).
     Returns:
-        a :class:`PoseBasis` with ``min(k, n_poses - 1, 3J)`` components.
+        a :class:`PoseBasis` with ``min(k, n_poses - 1, 3J)`` components; with ``prior`` > 0 also
+        at most as many as have non-zero variance.
 
     Example:
         >>> from monocap.data import demo_walk
@@ -182,11 +216,13 @@ def fit_basis(sequences: Sequence[np.ndarray] | np.ndarray, skeleton: Skeleton, 
     order = np.argsort(ev)[::-1]
     ev, V = np.maximum(ev[order], 0.0), V[:, order]
     kk = int(min(k, len(P) - 1, D.shape[1]))
+    if prior > 0:
+        kk = min(kk, int((ev > 1e-12 * max(ev[0], 1e-300)).sum()))
     comps = V[:, :kk].T
     # deterministic sign: the largest-magnitude entry of each component is positive
     sgn = np.sign(comps[np.arange(kk), np.abs(comps).argmax(1)])
     comps = comps * sgn[:, None]
-    return PoseBasis(mean, comps.reshape(kk, J, 3), ev[:kk], skeleton, tuple(sources), float(ev.sum()))
+    return PoseBasis(mean, comps.reshape(kk, J, 3), ev[:kk], skeleton, tuple(sources), float(ev.sum()), prior)
 
 
 def check_basis_skeleton(basis: PoseBasis, skeleton: Skeleton, what: str = "input") -> None:
@@ -206,13 +242,14 @@ def save_basis(basis: PoseBasis, path: str | os.PathLike) -> Path:
     sk_text, _ = _skeleton_string(basis.skeleton, f"save_basis({str(path)!r})")
     arrays = {"mean": basis.mean, "components": basis.components, "explained_variance": basis.explained_variance,
               "total_variance": np.asarray(basis.total_variance), "skeleton": np.asarray(sk_text),
-              "sources": np.asarray(list(basis.sources), dtype=str) if basis.sources else np.zeros(0, dtype="<U1")}
+              "sources": np.asarray(list(basis.sources), dtype=str) if basis.sources else np.zeros(0, dtype="<U1"),
+              "prior": np.asarray(basis.prior)}
     # (numpy's stub: a key of **arrays could be savez_compressed's own allow_pickle flag)
     return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))  # type: ignore[arg-type]
 
 
 def _shipped_path(name: str):
-    return resources.files("monocap.data").joinpath(f"basis_{name}.npz")
+    return resources.files("monocap.data").joinpath(f"basis_{name.replace('-', '_')}.npz")
 
 
 def load_basis(path_or_name: str | os.PathLike | PoseBasis) -> PoseBasis:
@@ -249,9 +286,11 @@ def _load(p: Path, where: str, _read_arrays, _resolve) -> PoseBasis:
     skeleton = _resolve(str(sk_arr.item()), where)
     sources = tuple(str(s) for s in np.asarray(raw.get("sources", np.zeros(0, "<U1"))).reshape(-1))
     tv = raw.get("total_variance")
+    pr = raw.get("prior")
     try:
         return PoseBasis(raw["mean"], raw["components"], raw["explained_variance"], skeleton, sources,
-                         float(np.asarray(tv).reshape(())) if tv is not None else float("nan"))
+                         float(np.asarray(tv).reshape(())) if tv is not None else float("nan"),
+                         float(np.asarray(pr).reshape(())) if pr is not None else 0.0)
     except InputError as e:
         raise InputError(f"{where}: {e.args[0]}") from None
     except (TypeError, ValueError) as e:

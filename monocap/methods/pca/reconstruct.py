@@ -22,6 +22,10 @@ scale, so it also carries the person's heading.  Algorithm 1 alternates
      length.  Solved by Levenberg-Marquardt on the exact Gauss-Newton matrix, which is block
      diagonal (one ``k x k`` block per frame) minus a rank-``b`` term from the variances' means,
      inverted with the Woodbury identity -- linear in the number of frames, no loop over frames.
+     With a coefficient prior (``prior`` > 0, not in the thesis; the ``walk-wide`` basis's default,
+     :mod:`monocap.methods.pca.basis`) the objective also has ``prior / T sum_t sum_l
+     theta_tl^2 / lambda_l`` (``lambda_l`` the basis's explained variances): a diagonal term in
+     every frame's block.
    * periodic (Sec. 4.1.3): ``theta_l(t) = alpha_l sin(omega_l t + phi_l)`` (Eq. 4.18), 3k
      unknowns, minimising the reprojection error Eq. 4.19 with
      :func:`scipy.optimize.least_squares` (MINPACK Levenberg-Marquardt, analytic Jacobian) on
@@ -53,11 +57,14 @@ from ..base import Reconstruction, check_observations, single_blas_thread, unobs
 from ..common import alternate, image_translations, normalise_2d, reprojection_rms
 
 __all__ = ["PCAOptions", "reconstruct_pca", "prepare", "LinearResidual", "BoneLengths", "alternate_per_frame",
-           "check_basis_args", "BASIS_HELP", "BETA_HELP"]
+           "check_basis_args", "prior_weights", "BASIS_HELP", "BETA_HELP", "PRIOR_HELP"]
 
 #: the help of the options the pca methods share (one text, so that the flag's help says it once)
-BASIS_HELP = "pose basis, a shipped one (walk, run, jump) or a file from `monocap basis fit`"
+BASIS_HELP = ("pose basis, a shipped one (walk, run, jump: the thesis's k = 6; walk-wide: k = 30 with a coefficient "
+              "prior, for people the basis never saw) or a file from `monocap basis fit`")
 BETA_HELP = "bone-length variance weight, Eq. 4.21"
+PRIOR_HELP = ("weight (m^2) of the Gaussian prior on the basis coefficients (default: the basis's own; "
+              "walk-wide 1e-4, the thesis's bases 0 = none)")
 
 
 @dataclass(frozen=True)
@@ -69,6 +76,7 @@ class PCAOptions:
     k: int | None = option(None, "use only the first K base poses of the basis", flag="--basis-k", type=count)
     iterations: int = option(20, "camera/coefficient alternations, at most", type=count)
     gamma: float = option(0.3, "camera flip regulariser, Eq. 4.12", type=non_negative)
+    prior: float | None = option(None, PRIOR_HELP, type=non_negative)
 
 
 # ----------------------------------------------------------------------------- shared pieces
@@ -143,28 +151,40 @@ class BoneLengths:
         return V, np.maximum(L, 1e-12)
 
 
-def _coefficients_np(lin: LinearResidual, bones: BoneLengths, theta, beta: float, max_iter: int = 30):
-    """Levenberg-Marquardt for the non-periodic coefficient step (Eq. 4.22), see module docstring."""
+def prior_weights(basis: _basis.PoseBasis, prior: float, T: int) -> np.ndarray:
+    """``(k,)`` weights of the coefficient prior ``sum_l w_l theta_l^2`` per frame: ``prior / (T lambda_l)``."""
+    if prior <= 0:
+        return np.zeros(basis.k)
+    return prior / (T * basis.explained_variance)
+
+
+def _coefficients_np(lin: LinearResidual, bones: BoneLengths, theta, beta: float, max_iter: int = 30,
+                     prior_w: np.ndarray | None = None):
+    """Levenberg-Marquardt for the non-periodic coefficient step (Eq. 4.22; with ``prior_w`` (k,) the
+    coefficient prior ``sum_t sum_l prior_w_l theta_tl^2`` too), see module docstring."""
     T, k = theta.shape
     A = lin.A
     At = np.swapaxes(A, 1, 2)
     AtA = At @ A                                                                # (T, k, k)
+    pw = np.zeros(k) if prior_w is None else np.asarray(prior_w, dtype=np.float64)
+    AtA = AtA + np.diag(pw)[None]                                               # the prior's Hessian
     BQb = np.swapaxes(bones.BQ, 0, 1)                                           # (b, k, 3)
     c2 = beta * bones.w / T                                                     # (b,) residual weights^2
 
     def cost(th):
         r = lin.residual(th)
+        f = float((r ** 2).sum() + (pw * th ** 2).sum())
         if beta <= 0:
-            return float((r ** 2).sum()), r, None, None
+            return f, r, None, None
         V, L = bones.lengths(th)
         dev = L - L.mean(0)
-        return float((r ** 2).sum() + (c2 * dev ** 2).sum()), r, (V, L), dev
+        return f + float((c2 * dev ** 2).sum()), r, (V, L), dev
 
     f, r, VL, dev = cost(theta)
     lam = 1e-6 * float(np.trace(AtA, axis1=1, axis2=2).mean() / k + 1e-300)
     eye = np.eye(k)
     for _ in range(max_iter):
-        grad = -(At @ r[..., None])[..., 0]                                     # (T, k)
+        grad = -(At @ r[..., None])[..., 0] + pw * theta                        # (T, k)
         B = AtA.copy()
         if beta > 0:
             V, L = VL
@@ -197,16 +217,19 @@ def _coefficients_np(lin: LinearResidual, bones: BoneLengths, theta, beta: float
     return theta, f
 
 
-def alternate_per_frame(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose=False):
-    """Algorithm 1 with the non-periodic coefficient step; returns ``(theta, K, history, objective)``."""
+def alternate_per_frame(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose=False, prior=0.0):
+    """Algorithm 1 with the non-periodic coefficient step (coefficient prior weight ``prior``, m^2);
+    returns ``(theta, K, history, objective)``."""
     theta = np.zeros((W.shape[0], basis.k))
     K, _ = estimate_weak_perspective(W, basis.mean, m, gamma=gamma)            # mean-pose start (Sec. 4.1.5)
     history = [reprojection_rms(W, m, basis.poses(theta), K) * spread]
     objective: list[float] = []
 
+    pw = prior_weights(basis, prior, W.shape[0])
+
     def coefficient_step(K):
         nonlocal theta
-        theta, f = _coefficients_np(LinearResidual(W, m, K, basis), bones, theta, beta)
+        theta, f = _coefficients_np(LinearResidual(W, m, K, basis), bones, theta, beta, prior_w=pw)
         objective.append(f)
         return basis.poses(theta)
 
@@ -227,7 +250,7 @@ def check_basis_args(iterations, tol):
 def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                      basis: _basis.PoseBasis | str | None = None, beta: float = 3.0, gamma: float = 0.3,
                      relative_variance: bool = False, k: int | None = None, iterations: int = 20,
-                     tol: float = 1e-3, verbose: bool = False) -> Reconstruction:
+                     tol: float = 1e-3, prior: float | None = None, verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints: per-frame basis coefficients with the
     bone-length variance regulariser (thesis Sec. 4.1.4, Eqs. 4.20-4.22, Algorithm 1).
 
@@ -247,6 +270,9 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         relative_variance: use ``Var(b_i) / mean(b_i)^2`` (Sec. 4.1.4; normalised by the basis
             mean pose's bone lengths) instead of ``Var(b_i)``.
         k: use only the first ``k`` base poses of the basis (default: all; Sec. 4.1.6.3).
+        prior: weight (m^2) of the Gaussian prior on the coefficients, ``prior * mean_t sum_l
+            theta_tl^2 / lambda_l`` added to Eq. 4.22 (not in the thesis); default the basis's own
+            (``basis.prior``: 1e-4 for ``walk-wide``, 0 for the thesis's bases); 0 = none.
         iterations: maximum camera/coefficient alternations.
         tol: stop when the relative change of the reprojection error over one alternation is
             below this.
@@ -271,8 +297,14 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     check_basis_args(iterations, tol)
     if not beta >= 0:
         raise InputError(f"beta must be >= 0, got {beta!r}")
+    prior_used = basis.prior if prior is None else float(prior)
+    if not (np.isfinite(prior_used) and prior_used >= 0):
+        raise InputError(f"prior must be a finite weight >= 0, got {prior!r}")
+    if prior_used > 0 and not (basis.explained_variance > 0).all():
+        raise InputError("prior: the basis has components without variance; use --basis-k to drop them or prior 0")
     bones = BoneLengths(basis, skeleton, relative_variance)
-    theta, K, history, objective = alternate_per_frame(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose)
+    theta, K, history, objective = alternate_per_frame(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose,
+                                                       prior=prior_used)
     X = basis.poses(theta)
     it = len(objective)
     t = image_translations(W, m, X, K)
@@ -280,6 +312,6 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             "coefficients": theta.tolist(), "runtime_s": time.perf_counter() - t_start,
             "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
             "options": {"beta": beta, "gamma": gamma, "relative_variance": relative_variance,
-                        "iterations": iterations, "tol": tol, "k": basis.k}}
+                        "iterations": iterations, "tol": tol, "k": basis.k, "prior": prior_used}}
     return Reconstruction(poses_3d=X, cameras=K * spread, translations=t * spread + mu, skeleton=skeleton,
                           diagnostics=diag)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from monocap.methods.pca.basis import (SHIPPED_BASES, PoseBasis, canonical_poses, check_basis_skeleton, fit_basis, load_basis,
+from monocap.methods.pca.basis import (SHIPPED_BASES, WIDE_PRIOR, PoseBasis, canonical_poses, check_basis_skeleton, fit_basis, load_basis,
                            save_basis)
 from monocap.data import demo_walk
 from monocap.geometry import rotation_y
@@ -76,6 +76,26 @@ def test_save_load_round_trip(tmp_path):
     np.testing.assert_array_equal(bc2.components, bc.components)
 
 
+def test_prior_is_stored_and_checked(tmp_path):
+    P, sk = demo_walk()
+    b = fit_basis([P], sk, k=8, prior=2e-4)
+    assert b.prior == 2e-4 and b.truncated(3).prior == 2e-4 and b.with_prior(0).prior == 0
+    save_basis(b, tmp_path / "p.npz")
+    assert load_basis(tmp_path / "p.npz").prior == 2e-4
+    # a file written before the prior existed reads as the thesis's form (no prior)
+    with np.load(tmp_path / "p.npz") as z:
+        old = {k: z[k] for k in z.files if k != "prior"}
+    np.savez(tmp_path / "old.npz", **old)
+    assert load_basis(tmp_path / "old.npz").prior == 0.0
+    for bad in (-1e-4, float("nan"), float("inf")):
+        with pytest.raises(InputError, match="prior"):
+            b.with_prior(bad)
+    # with a prior, components without variance are dropped (their prior weight would be infinite)
+    flat = np.repeat(P[:1], 5, axis=0)
+    flat[:, 5, 0] += np.linspace(0, 0.1, 5)                            # one joint moves along one axis
+    assert fit_basis(flat, sk, k=10, align=False).k == 4 and fit_basis(flat, sk, k=10, align=False, prior=1e-4).k == 1
+
+
 def test_save_does_not_destroy_old_file_on_error(tmp_path, monkeypatch):
     P, sk = demo_walk()
     p = tmp_path / "b.npz"
@@ -94,7 +114,8 @@ def test_save_does_not_destroy_old_file_on_error(tmp_path, monkeypatch):
 def test_shipped_bases_load_and_match_their_skeleton(name):
     b = load_basis(name)
     sk = get_skeleton("h36m17")
-    assert isinstance(b, PoseBasis) and b.k == 6
+    assert isinstance(b, PoseBasis) and b.k == (30 if name == "walk-wide" else 6)
+    assert b.prior == (WIDE_PRIOR if name == "walk-wide" else 0.0)
     assert b.skeleton.joints == sk.joints and b.skeleton.parents == sk.parents
     check_basis_skeleton(b, sk)
     comps = b.components.reshape(b.k, -1)
@@ -105,11 +126,17 @@ def test_shipped_bases_load_and_match_their_skeleton(name):
     assert 0.15 < m[sk.index("LHip"), 0] - m[sk.index("RHip"), 0] < 0.3
     assert len(b.sources) >= 4
     import monocap.data
-    assert os.path.getsize(os.path.join(os.path.dirname(monocap.data.__file__), f"basis_{name}.npz")) < 200 * 1024
+    fname = f"basis_{name.replace('-', '_')}.npz"
+    assert os.path.getsize(os.path.join(os.path.dirname(monocap.data.__file__), fname)) < 200 * 1024
 
 
 def test_shipped_bases_leave_out_the_benchmark_trials():
     assert not any(s.startswith("35_") for s in load_basis("walk").sources)
+    # walk-wide: the walk basis's trials, its first 6 components the walk basis's (PCA is nested)
+    w, ww = load_basis("walk"), load_basis("walk-wide")
+    assert ww.sources == w.sources
+    np.testing.assert_allclose(ww.components[:6], w.components, atol=1e-9)
+    np.testing.assert_allclose(ww.mean, w.mean, atol=1e-12)
     assert not any("jumping_1.npz" in s and "train" in s for s in load_basis("jump").sources)
 
 

@@ -238,3 +238,53 @@ def test_cmu_walk_leave_one_trial_out_basis():
         for fn in (reconstruct_pca, reconstruct_pca_periodic):
             r = fn(obs.keypoints_2d, sk, obs.confidence, basis=b)
             assert float(pa_mpjpe(r.poses_3d, P).mean()) < 14.0, (fn.__name__, s)
+
+
+# ------------------------------------------------------------------ coefficient prior (walk-wide)
+def test_coefficient_prior_step_is_the_regularised_least_squares_solution():
+    # with beta = 0 and fixed cameras the coefficient step is linear least squares plus the prior:
+    # per frame theta = (A^T A + diag(w))^-1 A^T r0, w = prior / (T lambda)
+    from monocap.camera import estimate_weak_perspective
+    from monocap.methods.pca.reconstruct import (BoneLengths, LinearResidual, _coefficients_np, prepare,
+                                                 prior_weights)
+    P, sk = demo_walk()
+    obs = _obs(0)
+    basis, W, m, _, _ = prepare(obs.keypoints_2d, sk, obs.confidence, "walk-wide")
+    K, _ = estimate_weak_perspective(W, P, m)
+    lin = LinearResidual(W, m, K, basis)
+    w = prior_weights(basis, 1e-3, len(W))
+    theta, _ = _coefficients_np(lin, BoneLengths(basis, sk, False), np.zeros((len(W), basis.k)), 0.0, prior_w=w)
+    A = lin.A
+    want = np.linalg.solve(np.swapaxes(A, 1, 2) @ A + np.diag(w), np.einsum("tik,ti->tk", A, lin.r0)[..., None])[..., 0]
+    np.testing.assert_allclose(theta, want, rtol=1e-6, atol=1e-9)
+    # and the prior shrinks it: without it the same step gives larger coefficients
+    free, _ = _coefficients_np(lin, BoneLengths(basis, sk, False), np.zeros_like(theta), 0.0)
+    assert np.abs(theta).sum() < 0.9 * np.abs(free).sum()
+
+
+def test_prior_defaults_to_the_basis_and_can_be_overridden():
+    P, sk = demo_walk()
+    obs = _obs(1)
+    ww = load_basis("walk-wide")
+    args = (obs.keypoints_2d, sk, obs.confidence)
+    own = reconstruct_pca(*args, basis=ww)
+    assert own.diagnostics["options"]["prior"] == ww.prior == 1e-4
+    np.testing.assert_array_equal(own.poses_3d, reconstruct_pca(*args, basis=ww.with_prior(0), prior=1e-4).poses_3d)
+    off = reconstruct_pca(*args, basis=ww, prior=0)
+    np.testing.assert_array_equal(off.poses_3d, reconstruct_pca(*args, basis=ww.with_prior(0)).poses_3d)
+    assert off.diagnostics["options"]["prior"] == 0.0
+    # a very strong prior leaves (almost) the mean pose
+    huge = reconstruct_pca(*args, basis=ww, prior=1e3)
+    assert np.abs(np.asarray(huge.diagnostics["coefficients"])).max() < 0.01
+    with pytest.raises(InputError, match="prior"):
+        reconstruct_pca(*args, basis=ww, prior=-1.0)
+
+
+def test_wide_basis_beats_the_thesis_basis_on_a_person_neither_saw():
+    # demo walk = CMU 35_01; neither shipped walk basis holds a subject-35 trial.  Measured seeds
+    # 0..4, PA-MPJPE mm: walk 27.24 21.62 25.39 28.88 24.98, walk-wide 19.25 13.63 18.34 21.16 17.55
+    for seed in (0, 3):
+        P, sk = demo_walk()
+        obs = _obs(seed)
+        wide = _err(reconstruct_pca(obs.keypoints_2d, sk, obs.confidence, basis="walk-wide"))
+        assert wide < 26.0 and wide < _err(_run("pca", seed)) - 4.0

@@ -42,6 +42,21 @@ def test_reconstruct_with_shipped_basis(walk_input, method, capsys):
         assert diag["options"]["beta"] == 2.0 and diag["options"]["k"] == 5
 
 
+def test_reconstruct_pca_init(walk_input, capsys):
+    d, inp = walk_input
+    for init, used in (("auto", "kcs"), ("mean", "mean")):
+        out = d / f"{init}.npz"
+        assert main(["reconstruct", str(inp), "--method", "pca", "--basis", "walk-wide", "--init", init,
+                     "-o", str(out)]) == 0
+        diag = json.loads(str(load_monocap_npz(out)["diagnostics_json"]))
+        assert diag["init"] == used and diag["options"]["init"] == init
+    with pytest.raises(SystemExit) as e:
+        main(["reconstruct", str(inp), "--method", "pca", "--basis", "walk-wide", "--init", "rest",
+              "-o", str(d / "bad.npz")])
+    assert e.value.code == 2 and "--init" in capsys.readouterr().err
+    assert not (d / "bad.npz").exists()
+
+
 def test_reconstruct_pca_needs_a_basis(walk_input, capsys):
     d, inp = walk_input
     assert main(["reconstruct", str(inp), "--method", "pca", "-o", str(d / "o.npz")]) == 2

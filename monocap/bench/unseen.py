@@ -12,7 +12,8 @@ Rows:
 * Sec. 4.1 non-periodic (beta = 3) and periodic with k = 6 base poses: the thesis's form, as shipped;
 * the same with k = 10 (the first 6 components are the k = 6 basis: PCA components are nested);
 * the ``walk-wide`` form: k = 30 with the coefficient prior
-  :data:`~monocap.methods.pca.basis.WIDE_PRIOR` (:mod:`monocap.methods.pca.basis`);
+  :data:`~monocap.methods.pca.basis.WIDE_PRIOR` (:mod:`monocap.methods.pca.basis`), started from the
+  KCS reconstruction of the same 2D (``reconstruct_pca``'s ``init="auto"`` for a basis with a prior);
 * ``+ person fit``: the Sec. 4.1 result refined with :func:`monocap.refine.fit_person` (the
   person's own constant bone lengths, a tie to the 2D as strong as its noise allows, a weak pull to
   the basis poses);
@@ -102,7 +103,7 @@ def _task(item):
     b6 = basis.truncated(6)
     base_fn = {"4.1 non-periodic k=6 (thesis, shipped)": lambda: reconstruct_pca(W, sk, m, basis=b6),
                "4.1 non-periodic k=10": lambda: reconstruct_pca(W, sk, m, basis=basis.truncated(10)),
-               WIDE: lambda: reconstruct_pca(W, sk, m, basis=basis.truncated(30).with_prior(WIDE_PRIOR)),
+               WIDE: lambda: reconstruct_pca(W, sk, m, basis=basis.with_prior(WIDE_PRIOR)),
                "4.1 styles k=6": lambda: reconstruct_pca_styles(W, sk, m, styles=styles),
                "KCS": lambda: reconstruct_kcs(W, sk, m)}
     for label, fn in base_fn.items():

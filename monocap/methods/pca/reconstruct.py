@@ -38,6 +38,15 @@ scale, so it also carries the person's heading.  Algorithm 1 alternates
      slow components (on synthetic data 3 of 5 camera paths ended in local minima).
 3. repeat until the reprojection error stops changing (relative change < ``tol``).
 
+Start (``init``): the thesis starts from the basis's mean pose (Sec. 4.1.5; ``init="mean"``).
+``init="kcs"`` (not in the thesis) starts from the learning-free KCS reconstruction of the same 2D
+(:func:`monocap.methods.kcs.reconstruct_kcs`), projected onto the basis: KCS decides the limbs'
+depth signs from the 2D over time, where the mean pose leaves them to the first coefficient step.
+``"auto"`` (the default) is ``"kcs"`` for a basis with a coefficient prior (the ``walk-wide`` form)
+and ``"mean"`` for the thesis's bases.  Measured on people the basis never saw (25 CMU subjects,
+first walks, camera paths 0 and 1, leave-one-subject-out ``walk-wide`` bases; ``monocap bench
+unseen`` for the whole protocol): see ``docs/bench_unseen.md``.
+
 The translation ``t_t`` is eliminated in the coefficient step (2D and 3D centred per frame on the
 visible joints), so occluded joints drop out of the objective exactly (Sec. 4.1.6.7).
 """
@@ -55,9 +64,11 @@ from ...errors import InputError
 from ...options import count, non_negative, option
 from ..base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
 from ..common import alternate, image_translations, normalise_2d, reprojection_rms
+from ..kcs import reconstruct_kcs
 
 __all__ = ["PCAOptions", "reconstruct_pca", "prepare", "LinearResidual", "BoneLengths", "alternate_per_frame",
-           "check_basis_args", "prior_weights", "BASIS_HELP", "BETA_HELP", "PRIOR_HELP"]
+           "check_basis_args", "prior_weights", "start_from_poses", "BASIS_HELP", "BETA_HELP", "PRIOR_HELP",
+           "INIT_HELP", "INITS"]
 
 #: the help of the options the pca methods share (one text, so that the flag's help says it once)
 BASIS_HELP = ("pose basis, a shipped one (walk, run, jump: the thesis's k = 6; walk-wide: k = 30 with a coefficient "
@@ -65,6 +76,11 @@ BASIS_HELP = ("pose basis, a shipped one (walk, run, jump: the thesis's k = 6; w
 BETA_HELP = "bone-length variance weight, Eq. 4.21"
 PRIOR_HELP = ("weight (m^2) of the Gaussian prior on the basis coefficients (default: the basis's own; "
               "walk-wide 1e-4, the thesis's bases 0 = none)")
+INIT_HELP = ("start of the alternation: mean (the basis's mean pose, Sec. 4.1.5), kcs (the KCS reconstruction of the "
+             "same 2D, projected onto the basis) or auto (kcs for a basis with a coefficient prior, e.g. walk-wide; "
+             "else mean)")
+#: the values of ``init`` (:func:`reconstruct_pca`)
+INITS = ("auto", "mean", "kcs")
 
 
 @dataclass(frozen=True)
@@ -77,6 +93,7 @@ class PCAOptions:
     iterations: int = option(20, "camera/coefficient alternations, at most", type=count)
     gamma: float = option(0.3, "camera flip regulariser, Eq. 4.12", type=non_negative)
     prior: float | None = option(None, PRIOR_HELP, type=non_negative)
+    init: str = option("auto", INIT_HELP, choices=INITS)
 
 
 # ----------------------------------------------------------------------------- shared pieces
@@ -217,11 +234,23 @@ def _coefficients_np(lin: LinearResidual, bones: BoneLengths, theta, beta: float
     return theta, f
 
 
-def alternate_per_frame(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose=False, prior=0.0):
-    """Algorithm 1 with the non-periodic coefficient step (coefficient prior weight ``prior``, m^2);
-    returns ``(theta, K, history, objective)``."""
-    theta = np.zeros((W.shape[0], basis.k))
-    K, _ = estimate_weak_perspective(W, basis.mean, m, gamma=gamma)            # mean-pose start (Sec. 4.1.5)
+def start_from_poses(W, m, basis, poses, gamma):
+    """``(theta, K)``: the basis coefficients of ``poses`` (T, J, 3; Y up, turned into the canonical
+    frame) and the cameras of the basis's poses of them for the (normalised) 2D ``W``."""
+    theta = basis.coefficients(poses)
+    K, _ = estimate_weak_perspective(W, basis.poses(theta), m, gamma=gamma)
+    return theta, K
+
+
+def alternate_per_frame(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose=False, prior=0.0,
+                        start=None):
+    """Algorithm 1 with the non-periodic coefficient step (coefficient prior weight ``prior``, m^2),
+    from ``start = (theta, K)`` or the mean pose; returns ``(theta, K, history, objective)``."""
+    if start is None:
+        theta = np.zeros((W.shape[0], basis.k))
+        K, _ = estimate_weak_perspective(W, basis.mean, m, gamma=gamma)        # mean-pose start (Sec. 4.1.5)
+    else:
+        theta, K = start
     history = [reprojection_rms(W, m, basis.poses(theta), K) * spread]
     objective: list[float] = []
 
@@ -250,7 +279,8 @@ def check_basis_args(iterations, tol):
 def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                      basis: _basis.PoseBasis | str | None = None, beta: float = 3.0, gamma: float = 0.3,
                      relative_variance: bool = False, k: int | None = None, iterations: int = 20,
-                     tol: float = 1e-3, prior: float | None = None, verbose: bool = False) -> Reconstruction:
+                     tol: float = 1e-3, prior: float | None = None, init: str = "auto",
+                     verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints: per-frame basis coefficients with the
     bone-length variance regulariser (thesis Sec. 4.1.4, Eqs. 4.20-4.22, Algorithm 1).
 
@@ -273,6 +303,8 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         prior: weight (m^2) of the Gaussian prior on the coefficients, ``prior * mean_t sum_l
             theta_tl^2 / lambda_l`` added to Eq. 4.22 (not in the thesis); default the basis's own
             (``basis.prior``: 1e-4 for ``walk-wide``, 0 for the thesis's bases); 0 = none.
+        init: the start (module docstring): ``"mean"`` (the thesis), ``"kcs"`` or ``"auto"`` (``"kcs"``
+            where the prior used is > 0, else ``"mean"``).
         iterations: maximum camera/coefficient alternations.
         tol: stop when the relative change of the reprojection error over one alternation is
             below this.
@@ -280,7 +312,8 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         :class:`Reconstruction`: root-relative poses (metres, the basis's canonical frame),
         per-frame cameras in input pixels; diagnostics ``reprojection_px`` (RMS px after every
         step: initial camera step, then coefficient and camera steps alternating),
-        ``coefficients`` (T x k), ``objective`` per coefficient step, ``iterations``, ``runtime_s``.
+        ``coefficients`` (T x k), ``objective`` per coefficient step, ``iterations``, ``init`` (the
+        start used), ``runtime_s``.
 
     Example:
         >>> from monocap.data import demo_walk
@@ -302,16 +335,24 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         raise InputError(f"prior must be a finite weight >= 0, got {prior!r}")
     if prior_used > 0 and not (basis.explained_variance > 0).all():
         raise InputError("prior: the basis has components without variance; use --basis-k to drop them or prior 0")
+    if init not in INITS:
+        raise InputError(f"init must be one of {', '.join(INITS)}, got {init!r}")
+    init_used = ("kcs" if prior_used > 0 else "mean") if init == "auto" else init
+    start = None
+    if init_used == "kcs":
+        rest = None if skeleton.rest_pose is not None else basis.mean
+        kcs = reconstruct_kcs(keypoints_2d, skeleton, confidence, initial_pose=rest)
+        start = start_from_poses(W, m, basis, kcs.poses_3d, gamma)
     bones = BoneLengths(basis, skeleton, relative_variance)
     theta, K, history, objective = alternate_per_frame(W, m, basis, bones, beta, gamma, iterations, tol, spread, verbose,
-                                                       prior=prior_used)
+                                                       prior=prior_used, start=start)
     X = basis.poses(theta)
     it = len(objective)
     t = image_translations(W, m, X, K)
     diag = {"method": "pca", "unobserved_joints": unobserved_joints(m, skeleton), "reprojection_px": history, "objective": objective, "iterations": it,
-            "coefficients": theta.tolist(), "runtime_s": time.perf_counter() - t_start,
+            "coefficients": theta.tolist(), "init": init_used, "runtime_s": time.perf_counter() - t_start,
             "camera_flip": "estimate_weak_perspective gamma (central differences, batched)",
             "options": {"beta": beta, "gamma": gamma, "relative_variance": relative_variance,
-                        "iterations": iterations, "tol": tol, "k": basis.k, "prior": prior_used}}
+                        "iterations": iterations, "tol": tol, "k": basis.k, "prior": prior_used, "init": init}}
     return Reconstruction(poses_3d=X, cameras=K * spread, translations=t * spread + mu, skeleton=skeleton,
                           diagnostics=diag)

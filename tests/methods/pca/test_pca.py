@@ -19,6 +19,9 @@ from monocap.io.paths import shared_data_dir
 from monocap.errors import InputError
 from monocap.methods.baselines import reconstruct_mean_depth
 from monocap.methods.pca import periodic_coefficients, periodic_init, reconstruct_pca, reconstruct_pca_periodic
+from monocap.methods.common import reprojection_rms
+from monocap.methods.pca.reconstruct import prepare, start_from_poses
+from monocap.skeleton import Skeleton
 from monocap.metrics import bone_length_std, pa_mpjpe
 from monocap.simulate import simulate_observations
 
@@ -288,3 +291,46 @@ def test_wide_basis_beats_the_thesis_basis_on_a_person_neither_saw():
         obs = _obs(seed)
         wide = _err(reconstruct_pca(obs.keypoints_2d, sk, obs.confidence, basis="walk-wide"))
         assert wide < 26.0 and wide < _err(_run("pca", seed)) - 4.0
+
+
+def test_start_from_poses_is_the_basis_projection_with_its_cameras():
+    # a basis that holds the walk (k = 30 of its own 90 frames: 99.9999 % of the variance): started at
+    # the true poses, the start's poses are the truth (in the canonical frame) and its cameras reproject them
+    P, sk = demo_walk()
+    obs = _obs(2)
+    basis, W, m, _, spread = prepare(obs.keypoints_2d, sk, obs.confidence, fit_basis([P], sk, 30))
+    theta, K = start_from_poses(W, m, basis, P, 0.3)
+    assert theta.shape == (len(P), 30)
+    assert pa_mpjpe(basis.poses(theta), P).mean() < 1.0            # measured 0.07 mm
+    assert reprojection_rms(W, m, basis.poses(theta), K) * spread < 0.1   # px; measured 0.009
+
+
+def test_init_auto_is_kcs_for_a_basis_with_a_prior_and_the_mean_pose_otherwise():
+    P, sk = demo_walk()
+    obs = _obs(1)
+    args = (obs.keypoints_2d, sk, obs.confidence)
+    wide = reconstruct_pca(*args, basis="walk-wide")
+    assert wide.diagnostics["init"] == "kcs" and wide.diagnostics["options"]["init"] == "auto"
+    np.testing.assert_array_equal(wide.poses_3d, reconstruct_pca(*args, basis="walk-wide", init="kcs").poses_3d)
+    # the thesis's form starts at the mean pose (Sec. 4.1.5): auto leaves it bit-identical to init="mean"
+    thesis = _run("pca", 1)
+    assert thesis.diagnostics["init"] == "mean"
+    np.testing.assert_array_equal(thesis.poses_3d, reconstruct_pca(*args, basis="walk", init="mean").poses_3d)
+    # either start can be asked for with either basis, and the two starts differ
+    mean = reconstruct_pca(*args, basis="walk-wide", init="mean")
+    assert mean.diagnostics["init"] == "mean" and not np.array_equal(mean.poses_3d, wide.poses_3d)
+    # measured PA-MPJPE on seed 1: walk-wide from KCS 13.85, from the mean pose 13.63 mm; walk from KCS
+    # 21.64, from the mean pose 21.62
+    assert _err(wide) < 18.0 and _err(mean) < 18.0
+    assert _err(reconstruct_pca(*args, basis="walk", init="kcs")) < 27.0
+    with pytest.raises(InputError, match="init must be one of auto, mean, kcs"):
+        reconstruct_pca(*args, basis="walk-wide", init="rest")
+
+
+def test_kcs_start_without_a_rest_pose_starts_kcs_at_the_basis_mean():
+    P, sk = demo_walk()
+    obs = _obs(0, 0.1)
+    bare = Skeleton("bare17", sk.joints, sk.parents, sk.left, sk.right)
+    rec = reconstruct_pca(obs.keypoints_2d, bare, obs.confidence, basis=load_basis("walk-wide"), init="kcs")
+    assert rec.diagnostics["init"] == "kcs" and np.isfinite(rec.poses_3d).all()
+    assert _err(rec) < 26.0                     # measured 20.77 mm (KCS from the skeleton's rest pose: 20.77)

@@ -101,7 +101,7 @@ class PoseBasis:
             raise InputError(f"PoseBasis: prior must be a finite weight >= 0, got {self.prior!r}")
         if prior > 0 and not (ev > 0).all():
             raise InputError("PoseBasis: a coefficient prior needs every explained_variance > 0; truncate the basis "
-                             "to its components with variance")
+                             "to its components with variance (--basis-k) or use prior 0")
         object.__setattr__(self, "prior", prior)
 
     @property

@@ -330,11 +330,9 @@ def reconstruct_pca(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     check_basis_args(iterations, tol)
     if not beta >= 0:
         raise InputError(f"beta must be >= 0, got {beta!r}")
-    prior_used = basis.prior if prior is None else float(prior)
-    if not (np.isfinite(prior_used) and prior_used >= 0):
-        raise InputError(f"prior must be a finite weight >= 0, got {prior!r}")
-    if prior_used > 0 and not (basis.explained_variance > 0).all():
-        raise InputError("prior: the basis has components without variance; use --basis-k to drop them or prior 0")
+    if prior is not None:
+        basis = basis.with_prior(prior)                 # PoseBasis checks the weight and the variances
+    prior_used = basis.prior
     if init not in INITS:
         raise InputError(f"init must be one of {', '.join(INITS)}, got {init!r}")
     init_used = ("kcs" if prior_used > 0 else "mean") if init == "auto" else init

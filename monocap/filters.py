@@ -26,6 +26,9 @@ than 3 frames are returned unchanged (there is no motion to filter).
 * ``gaussian``: ``scipy.ndimage.gaussian_filter1d`` with standard deviation ``sigma`` frames
   (zero phase, gain ``exp(-2 pi^2 (sigma f / fps)^2)`` at ``f`` Hz).
 
+:func:`gaussian_sure` is ``gaussian`` with each joint's width chosen from the data for a known white-noise
+level (Stein's unbiased risk estimate); KCS applies it to noisy 2D before it reconstructs.
+
 Examples:
     >>> import numpy as np
     >>> t = np.arange(300) / 30.0
@@ -46,7 +49,7 @@ from numpy.typing import ArrayLike
 from .errors import InputError
 
 __all__ = ["FILTERS", "FILTER_PARAMETERS", "FilterSpec", "one_euro", "savgol", "butterworth", "gaussian",
-           "smooth", "fill_missing", "filter_sequence", "filter_lift"]
+           "smooth", "fill_missing", "filter_sequence", "filter_lift", "gaussian_sure", "SURE_SIGMAS", "SURE_MIN_GAIN", "SURE_MIN_SHARE"]
 
 FILTERS = ("none", "one-euro", "savgol", "butterworth", "gaussian")
 
@@ -200,6 +203,76 @@ def gaussian(x: ArrayLike, fps: float | None = None, *, sigma: float = 1.5, mask
     if len(x) < 3:
         return x.copy()
     return _finish(x, gaussian_filter1d(fill_missing(x, ok), float(sigma), axis=0, mode="nearest"), ok)
+
+
+#: the widths (frames) :func:`gaussian_sure` chooses from; below one frame the estimate of the noise
+#: on clean 30 Hz mocap (~0.1 px, mostly motion) made SURE pick 0.5 frames and KCS worse (17.36 -> 17.78 mm)
+SURE_SIGMAS = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0)
+#: :func:`gaussian_sure` smooths a joint only where SURE promises at least this fraction less error.  On
+#: clean CMU walks the noise estimate (~0.1 px) is mostly motion, and SURE's best promise per joint
+#: averaged 0-12 % (at 1 % noise 46-79 % on all but the feet, at 5 % noise 64-99 %); with 0.5, 3 of 96
+#: clean sequences (walk35, jump 13_11, the 24 other subjects' first walks; 2 paths) get one joint
+#: smoothed (0.25: 22 of 96), at 1 % noise 14.6 of 17 joints are, at 5 % all
+SURE_MIN_GAIN = 0.5
+#: :func:`gaussian_sure` smooths nothing unless at least this share of the observed joints pass
+#: :data:`SURE_MIN_GAIN`: one clean CMU walk with one joint smoothed went from 33.05 to 52.18 mm (KCS's
+#: depth signs flip on small changes)
+SURE_MIN_SHARE = 0.5
+
+
+def _gaussian_centre_and_norm(sigma: float) -> tuple[float, float]:
+    """The centre weight and the L2 norm of ``gaussian_filter1d``'s kernel (truncated at 4 sigma)."""
+    r = int(4.0 * sigma + 0.5)
+    k = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma) ** 2)
+    k /= k.sum()
+    return float(k[r]), float(np.sqrt((k ** 2).sum()))
+
+
+def gaussian_sure(x: ArrayLike, noise: float, *, mask: ArrayLike | None = None,
+                  sigmas: tuple[float, ...] = SURE_SIGMAS,
+                  min_gain: float = SURE_MIN_GAIN,
+                  min_share: float = SURE_MIN_SHARE) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`gaussian` with, per joint, the width that Stein's unbiased risk estimate picks for white noise.
+
+    For samples ``x`` ``(T, J, D)`` carrying i.i.d. noise of std ``noise`` (in the unit of ``x``; e.g.
+    :func:`monocap.methods.common.estimate_noise_px`) and a linear smoother ``y = H x``, SURE
+    ``||y - x||^2 - n noise^2 + 2 noise^2 tr(H)`` (over a joint's ``n`` observed coordinates)
+    estimates ``||y - truth||^2`` without the truth (Stein 1981); ``tr(H)`` is ``n`` times the kernel's
+    centre weight.  Each joint gets the width in ``sigmas`` (frames) with the lowest estimate (a slow
+    hip more than a fast wrist), and none unless that estimate is at least ``min_gain`` below the
+    unsmoothed one (``n noise^2``); no joint is smoothed unless at least ``min_share`` of the observed
+    joints are (on clean input the "noise" estimated from the data is mostly motion, and a joint that
+    happens to pass alone is not evidence of noise).  Returns ``(filtered, sigma per joint (J,),
+    residual noise)``: sigma 0.0 = that joint unfiltered; the residual noise is the RMS over joints of
+    ``noise`` times the kernel's L2 norm (white noise through the filter; 1 for an unfiltered joint).
+    Missing samples stay as they were.
+    """
+    x, ok = _prepare(x, None, mask, "gaussian_sure")
+    if not (np.isfinite(noise) and noise >= 0):
+        raise InputError(f"gaussian_sure: noise must be a finite number >= 0, got {noise!r}")
+    if not 0 <= min_gain < 1:
+        raise InputError(f"gaussian_sure: min_gain must be in [0, 1), got {min_gain!r}")
+    if not 0 <= min_share <= 1:
+        raise InputError(f"gaussian_sure: min_share must be in [0, 1], got {min_share!r}")
+    J = x.shape[1]
+    out, sig, norm = x.copy(), np.zeros(J), np.ones(J)
+    n = ok.sum(0) * float(x.shape[-1])                     # (J,) observed coordinates per joint
+    if noise == 0 or len(x) < 5 or not n.any():
+        return out, sig, float(noise)
+    from scipy.ndimage import gaussian_filter1d
+    filled = fill_missing(x, ok)
+    best_risk = (1.0 - min_gain) * n * noise ** 2
+    for sigma in sigmas:
+        y = gaussian_filter1d(filled, float(sigma), axis=0, mode="nearest")
+        centre, knorm = _gaussian_centre_and_norm(float(sigma))
+        risk = (np.where(ok[..., None], y - x, 0.0) ** 2).sum((0, 2)) - n * noise ** 2 + 2 * noise ** 2 * n * centre
+        better = (risk < best_risk) & (n > 0)
+        out[:, better] = np.where(ok[:, better, None], y[:, better], x[:, better])
+        best_risk = np.where(better, risk, best_risk)
+        sig[better], norm[better] = float(sigma), knorm
+    if (sig > 0).sum() < min_share * (n > 0).sum():
+        return x.copy(), np.zeros(J), float(noise)
+    return out, sig, float(noise * np.sqrt(np.mean(norm ** 2)))
 
 
 _FUNCTIONS: dict[str, Callable[..., np.ndarray]] = {"one-euro": one_euro, "savgol": savgol, "butterworth": butterworth, "gaussian": gaussian}

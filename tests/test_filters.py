@@ -211,3 +211,81 @@ def test_defaults_are_the_parameters_bench_refine_chose():
         spec = FilterSpec(name, place.split()[0])
         chosen = {k: float(v) for k, v in (p.split() for p in params.split(", "))}
         assert spec.resolved(10.0, refined=place == "3d refined") == pytest.approx(chosen), (place, name)
+
+
+def _noisy_walkers(noise, seed=0, T=300, J=4):
+    """Slow 2D trajectories (px) plus white noise of std ``noise``: (noisy, truth)."""
+    t = np.arange(T)[:, None, None] / FPS
+    truth = 20 * np.sin(2 * np.pi * 0.3 * t + np.arange(J)[None, :, None] + np.array([0.0, 1.0]))
+    return truth + noise * np.random.default_rng(seed).normal(size=truth.shape), truth
+
+
+def test_gaussian_sure_smooths_white_noise_and_reports_what_is_left():
+    from monocap.filters import SURE_SIGMAS, gaussian_sure
+    x, truth = _noisy_walkers(3.0)
+    y, sigma, left = gaussian_sure(x, 3.0)
+    assert sigma.shape == (4,) and set(sigma) <= set(SURE_SIGMAS)
+    before, after = float(np.sqrt(((x - truth) ** 2).mean())), float(np.sqrt(((y - truth) ** 2).mean()))
+    assert after < 0.6 * before
+    # the noise left: white noise through the kernels (their L2 norms), within the bias of the smoothing
+    assert left < 3.0 and abs(left - after) < 0.25 * after
+    for j, s in enumerate(sigma):
+        np.testing.assert_array_equal(y[:, j], gaussian(x[:, j:j + 1], sigma=s)[:, 0])
+
+
+def test_gaussian_sure_picks_a_width_per_joint():
+    """A slow joint is smoothed more than a fast one; a joint whose motion is all fast is left alone."""
+    from monocap.filters import gaussian_sure
+    t = np.arange(300)[:, None] / FPS
+    rng = np.random.default_rng(2)
+    x = np.stack([20 * np.sin(2 * np.pi * 0.2 * t) + np.zeros((1, 2)),
+                  20 * np.sin(2 * np.pi * 0.8 * t) + np.zeros((1, 2)),
+                  60 * np.sin(2 * np.pi * 6.0 * t) + np.zeros((1, 2))], 1) + rng.normal(size=(300, 3, 2))
+    _, sigma, left = gaussian_sure(x, 1.0)
+    assert sigma[0] > sigma[1] > 0 and sigma[2] == 0.0
+    assert left < 1.0
+
+
+def test_gaussian_sure_leaves_clean_and_short_input_alone_and_keeps_missing_samples():
+    from monocap.filters import gaussian_sure
+    x, truth = _noisy_walkers(0.0)
+    for noise in (0.0, 0.01):
+        y, sigma, left = gaussian_sure(x, noise)
+        assert not sigma.any() and left == noise and y is not x
+        np.testing.assert_array_equal(y, x)
+    short = x[:4] + np.random.default_rng(1).normal(size=x[:4].shape)
+    assert not gaussian_sure(short, 1.0)[1].any()
+    noisy, _ = _noisy_walkers(3.0)
+    mask = np.ones(noisy.shape[:2])
+    mask[50:60, 1] = 0
+    noisy[50:60, 1] = np.nan
+    y, sigma, _ = gaussian_sure(noisy, 3.0, mask=mask)
+    assert sigma.all() and np.isnan(y[50:60, 1]).all() and np.isfinite(np.delete(y, 1, axis=1)).all()
+    # a joint never observed stays as given
+    mask[:, 2] = 0
+    y, sigma, _ = gaussian_sure(noisy, 3.0, mask=mask)
+    assert sigma[2] == 0.0 and np.array_equal(y[:, 2], noisy[:, 2])
+
+
+def test_gaussian_sure_smooths_nothing_unless_most_joints_look_noisy():
+    """Clean 2D whose estimated "noise" is mostly motion: a lone slow joint that passes the gain test is
+    left alone (min_share), and smoothed when the share required is lowered."""
+    from monocap.filters import gaussian_sure
+    t = np.arange(300)[:, None] / FPS
+    slow = 20 * np.sin(2 * np.pi * 0.2 * t) + np.zeros((1, 2)) + np.random.default_rng(3).normal(size=(300, 2))
+    fast = [60 * np.sin(2 * np.pi * f * t) + np.zeros((1, 2)) for f in (5.0, 6.0, 7.0)]
+    x = np.stack([slow] + fast, 1)
+    y, sigma, left = gaussian_sure(x, 1.0)
+    assert not sigma.any() and left == 1.0
+    np.testing.assert_array_equal(y, x)
+    _, sigma, left = gaussian_sure(x, 1.0, min_share=0.25)
+    assert sigma[0] > 0 and not sigma[1:].any() and left < 1.0
+
+
+@pytest.mark.parametrize("kw", [dict(noise=-1.0), dict(noise=float("nan")), dict(noise=float("inf")),
+                                dict(noise=1.0, min_gain=1.0), dict(noise=1.0, min_gain=-0.1),
+                                dict(noise=1.0, min_share=1.5)])
+def test_gaussian_sure_refuses_bad_parameters(kw):
+    from monocap.filters import gaussian_sure
+    with pytest.raises(InputError, match="noise|min_gain|min_share"):
+        gaussian_sure(_noisy_walkers(1.0)[0], **kw)

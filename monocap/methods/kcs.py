@@ -22,6 +22,10 @@ Algorithm 2 alternates
 3. **camera step** (Eq. 4.50-4.53): per frame, the weak-perspective camera that best explains the
    2D given the current pose (:func:`monocap.camera.estimate_weak_perspective`).
 
+Before step 1, noisy 2D is smoothed over time, each joint with the Gaussian whose width Stein's unbiased
+risk estimate picks (:func:`monocap.filters.gaussian_sure`; ``denoise``, monocap's addition; clean input
+is left as it is).
+
 Step 2 is monocap's addition.  Without it (``bone_step=False``, the literal Algorithm 2) no
 update moves a joint along the viewing ray: the data term only constrains the image-plane
 components of each frame, and the SVT of a matrix built from those gradients stays in those
@@ -44,6 +48,7 @@ import numpy as np
 from ..camera import camera_rotation, camera_scale, estimate_weak_perspective, weak_perspective_project
 from ..skeleton import Skeleton
 from ..errors import InputError
+from ..filters import gaussian_sure
 from ..options import count, non_negative, option
 from .base import Reconstruction, check_observations, single_blas_thread, unobserved_joints
 from .common import (estimate_noise_px, initial_cameras, normalise_2d, reprojection_rms, second_difference,
@@ -65,6 +70,8 @@ class KCSOptions:
     camera_regime: str = option("auto", "is the person's image scale constant (e.g. far away) or varying",
                                 choices=("auto", "constant", "varying"))
     bone_step: bool = option(True, "literal Algorithm 2 (no bone-length step)", flag="--no-bone-step")
+    denoise: bool = option(True, "no temporal smoothing of noisy 2D (width chosen by SURE; none on clean 2D)",
+                           flag="--no-denoise")
 
 
 @single_blas_thread
@@ -74,7 +81,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
                     length_slack: float = 0.2, sign_prior: float = 0.01, knee_weight: float = 1.0,
                     camera_regime: str = "auto",
                     extra_weight: float = 0.2, gamma: float = 0.0, noise_smooth: float = 2000.0, tol: float = 1e-4,
-                    verbose: bool = False) -> Reconstruction:
+                    denoise: bool = True, verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints with the KCS method (Algorithm 2).
 
     Args:
@@ -111,11 +118,18 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             deformations per unit of ``(estimated noise / 2D spread)^2``, so it is negligible on
             clean input (noise ~0.1 px) and about 1 (the data term's scale) at 5 % noise; 0 = off.
         tol: stop when the relative change of the reprojection error is below this.
+        denoise: first smooth each joint's 2D over time with the Gaussian whose width Stein's unbiased
+            risk estimate picks for the estimated noise (:func:`monocap.filters.gaussian_sure`; none on
+            clean input), and set the noise-dependent weights above from the geometric mean of the
+            noise before and after it.
     Returns:
         :class:`Reconstruction` with root-relative poses in the units of ``X_0`` (metres for the
         built-in mean poses), cameras mapping them to the input pixels, and diagnostics
         ``reprojection_px`` (per step: camera and shape steps alternate, as in Fig. 4.29),
-        ``rank`` per shape step, ``noise_px`` (estimated), ``lam`` (used), ``runtime_s``.
+        ``rank`` per shape step, ``noise_px`` (estimated on the input), ``denoise_sigma_frames`` (per joint,
+        0 = not smoothed), ``noise_px_used`` (what the weights used: the
+        geometric mean of the noise before and after the smoothing; ``noise_px`` without it), ``lam`` (used), ``runtime_s``.  With
+        ``denoise``, ``reprojection_px`` is measured against the smoothed 2D.
     """
     t_start = time.perf_counter()
     # a joint never observed keeps the initial pose's bone direction, its depth and length set by the
@@ -142,9 +156,20 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     Dm = skeleton.D[:nt]                # (b, J) Eq. 4.36: bones -> root-relative joints
     DT = np.ascontiguousarray(Dm.T)
 
+    noise_in = noise_px = estimate_noise_px(W, m)
+    denoise_sigma = [0.0] * J
+    if denoise:
+        # white 2D noise through the bone step's square root becomes depth error: 0.5 px on a 200 px
+        # walker took walk35 from 17.4 to 28.6 mm.  The noise left is correlated in time, which the
+        # weights below (set for white noise) do not average out as well: they get the geometric mean of
+        # the noise before and after.  Chosen on the first walks of the 24 CMU subjects other than 35,
+        # 5 % noise, path 0: not smoothed 44.18 mm; one width for all joints, weights from the noise after
+        # 44.04, before 42.57, geometric mean 41.74; a width per joint: 42.77, 42.34, geometric mean 40.59
+        W, sigmas, noise_after = gaussian_sure(W, noise_in, mask=m)
+        noise_px = float(np.sqrt(noise_in * noise_after))
+        denoise_sigma = [float(v) for v in sigmas]
     # Normalise the 2D so that lam and step sizes do not depend on the image resolution.
     Wn, mu, spread = normalise_2d(W, m)
-    noise_px = estimate_noise_px(W, m)
     lam_used = lam + noise_lam * noise_px / spread
 
     X0, K, tr = initial_cameras(Wn, m, X0, gamma=gamma)
@@ -229,11 +254,11 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     K_px = K * spread
     t_px = tr * spread + mu
     diag = {"method": "kcs", "unobserved_joints": unobserved_joints(m, skeleton), "reprojection_px": history, "rank": ranks, "iterations": len(ranks),
-            "noise_px": noise_px, "lam": lam_used, "camera_regime": regime, "runtime_s": time.perf_counter() - t_start,
+            "noise_px": noise_in, "denoise_sigma_frames": denoise_sigma, "noise_px_used": noise_px, "lam": lam_used, "camera_regime": regime, "runtime_s": time.perf_counter() - t_start,
             "options": {"lam": lam, "noise_lam": noise_lam, "iterations": iterations,
                         "svt_iterations": svt_iterations, "bone_step": bone_step, "length_slack": length_slack,
                         "sign_prior": sign_prior, "knee_weight": knee_weight, "camera_regime": camera_regime, "extra_weight": extra_weight,
-                        "gamma": gamma, "noise_smooth": noise_smooth}}
+                        "gamma": gamma, "noise_smooth": noise_smooth, "denoise": denoise}}
     return Reconstruction(poses_3d=X, cameras=K_px, translations=t_px, skeleton=skeleton, diagnostics=diag)
 
 

@@ -69,7 +69,9 @@ def test_noise_smoothing_helps_on_noisy_walk_and_is_negligible_on_clean():
     demo walk, seeds 0..4, 5 % noise: 41.3 / 39.2 / 39.2 / 38.0 / 43.8 mm without, 39.5 / 37.9 /
     37.9 / 34.2 / 37.9 with; clean 20.3 / 16.7 / 20.3 / 23.1 / 19.6 without, 20.2 / 17.5 / 20.3 / 22.5 /
     19.6 with.  The clean differences are the depth signs' knife edge (a negligible change of the
-    cost flips a leg's sign in a few frames), hence the 1 mm tolerance."""
+    cost flips a leg's sign in a few frames), hence the 1 mm tolerance.  Measured without ``denoise``
+    (which smooths the 2D first); with it, 5 % noise 36.7 / 32.6 / 36.0 / 35.9 / 40.7 without and 35.5 /
+    32.4 / 35.5 / 35.0 / 39.1 with."""
     X, sk = _walk()
     for seed in range(3):
         clean = simulate_observations(X, sk, seed=seed)
@@ -77,11 +79,33 @@ def test_noise_smoothing_helps_on_noisy_walk_and_is_negligible_on_clean():
         e = {}
         for name, obs in (("clean", clean), ("noisy", noisy)):
             for ns in (0.0, 2000.0):
-                r = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, noise_smooth=ns)
+                r = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, noise_smooth=ns, denoise=False)
                 e[name, ns] = float(pa_mpjpe(r.poses_3d, X).mean())
         assert abs(e["clean", 2000.0] - e["clean", 0.0]) < 1.0
         assert e["noisy", 2000.0] < e["noisy", 0.0]
         assert r.diagnostics["options"]["noise_smooth"] == 2000.0
+
+
+def test_denoise_smooths_noisy_2d_first_and_leaves_clean_2d_alone():
+    """denoise (temporal smoothing of the 2D, width by SURE): measured on the demo walk (90 frames),
+    seeds 0..4, 5 % noise: 36.8 / 37.5 / 37.4 / 33.7 / 39.4 mm without, 35.5 / 32.4 / 35.5 / 35.0 / 39.1
+    with (mean gain 1.5 mm; on 8 of the bench's walk35 walks x 2 paths 37.78 -> 33.10, jump 13_11 39.21 ->
+    32.71); on clean 2D nothing is smoothed and the result is bit-identical."""
+    X, sk = _walk()
+    gains = []
+    for seed in SEEDS:
+        noisy = simulate_observations(X, sk, seed=seed, noise_pct=5.0)
+        on, off = (reconstruct_kcs(noisy.keypoints_2d, sk, noisy.confidence, denoise=d) for d in (True, False))
+        d = on.diagnostics
+        assert max(d["denoise_sigma_frames"]) > 0 and d["noise_px_used"] < d["noise_px"] == off.diagnostics["noise_px"]
+        assert len(d["denoise_sigma_frames"]) == 17 and not any(off.diagnostics["denoise_sigma_frames"])
+        gains.append(float(pa_mpjpe(off.poses_3d, X).mean() - pa_mpjpe(on.poses_3d, X).mean()))
+    assert np.mean(gains) > 0.5
+    for seed in range(2):
+        clean = simulate_observations(X, sk, seed=seed)
+        on, off = (reconstruct_kcs(clean.keypoints_2d, sk, clean.confidence, denoise=d) for d in (True, False))
+        np.testing.assert_array_equal(on.poses_3d, off.poses_3d)
+        assert not any(on.diagnostics["denoise_sigma_frames"]) and on.diagnostics["options"]["denoise"] is True
 
 
 # ---------------------------------------------------------------------------------- CMU walk

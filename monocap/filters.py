@@ -49,7 +49,8 @@ from numpy.typing import ArrayLike
 from .errors import InputError
 
 __all__ = ["FILTERS", "FILTER_PARAMETERS", "FilterSpec", "one_euro", "savgol", "butterworth", "gaussian",
-           "smooth", "fill_missing", "filter_sequence", "filter_lift", "gaussian_sure", "SURE_SIGMAS", "SURE_MIN_GAIN", "SURE_MIN_SHARE"]
+           "smooth", "fill_missing", "filter_sequence", "filter_lift", "gaussian_sure", "SURE_SIGMAS", "SURE_MIN_GAIN",
+           "SURE_MIN_SHARE"]
 
 FILTERS = ("none", "one-euro", "savgol", "butterworth", "gaussian")
 
@@ -221,10 +222,12 @@ SURE_MIN_SHARE = 0.5
 
 
 def _gaussian_centre_and_norm(sigma: float) -> tuple[float, float]:
-    """The centre weight and the L2 norm of ``gaussian_filter1d``'s kernel (truncated at 4 sigma)."""
-    r = int(4.0 * sigma + 0.5)
-    k = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma) ** 2)
-    k /= k.sum()
+    """The centre weight and the L2 norm of ``gaussian_filter1d``'s kernel: its response to a unit impulse."""
+    from scipy.ndimage import gaussian_filter1d
+    r = int(4.0 * sigma + 0.5) + 1                     # beyond the kernel's radius (truncate = 4)
+    impulse = np.zeros(2 * r + 1)
+    impulse[r] = 1.0
+    k = gaussian_filter1d(impulse, sigma, mode="constant")
     return float(k[r]), float(np.sqrt((k ** 2).sum()))
 
 
@@ -255,24 +258,25 @@ def gaussian_sure(x: ArrayLike, noise: float, *, mask: ArrayLike | None = None,
     if not 0 <= min_share <= 1:
         raise InputError(f"gaussian_sure: min_share must be in [0, 1], got {min_share!r}")
     J = x.shape[1]
-    out, sig, norm = x.copy(), np.zeros(J), np.ones(J)
+    sig, norm = np.zeros(J), np.ones(J)
     n = ok.sum(0) * float(x.shape[-1])                     # (J,) observed coordinates per joint
     if noise == 0 or len(x) < 5 or not n.any():
-        return out, sig, float(noise)
+        return x.copy(), sig, float(noise)
     from scipy.ndimage import gaussian_filter1d
-    filled = fill_missing(x, ok)
+    best = fill_missing(x, ok)
+    filled = best.copy()
     best_risk = (1.0 - min_gain) * n * noise ** 2
     for sigma in sigmas:
         y = gaussian_filter1d(filled, float(sigma), axis=0, mode="nearest")
         centre, knorm = _gaussian_centre_and_norm(float(sigma))
         risk = (np.where(ok[..., None], y - x, 0.0) ** 2).sum((0, 2)) - n * noise ** 2 + 2 * noise ** 2 * n * centre
         better = (risk < best_risk) & (n > 0)
-        out[:, better] = np.where(ok[:, better, None], y[:, better], x[:, better])
+        best[:, better] = y[:, better]
         best_risk = np.where(better, risk, best_risk)
         sig[better], norm[better] = float(sigma), knorm
     if (sig > 0).sum() < min_share * (n > 0).sum():
         return x.copy(), np.zeros(J), float(noise)
-    return out, sig, float(noise * np.sqrt(np.mean(norm ** 2)))
+    return _finish(x, best, ok), sig, float(noise * np.sqrt(np.mean(norm ** 2)))
 
 
 _FUNCTIONS: dict[str, Callable[..., np.ndarray]] = {"one-euro": one_euro, "savgol": savgol, "butterworth": butterworth, "gaussian": gaussian}

@@ -63,17 +63,26 @@ class RefineConfig:
 
 #: Weights for fitting a sequence method's result (Sec. 4.1 pose-basis NRSfM) to a person it was not
 #: trained on, for clean 2D (:func:`person_fit_config` lowers ``w_data`` with the 2D's noise): a strong
-#: tie to the 2D (``w_data`` 10, against 0.03 for the noisy per-frame RepNet lifts), a weak pull to
+#: tie to the 2D (``w_data`` 30, against 0.03 for the noisy per-frame RepNet lifts), a weak pull to
 #: the basis poses (``w_prior`` 0.1), the person's own bone lengths ``L`` held constant over the
 #: sequence, no mirror pass.  A 6-component basis cannot represent a walker it never saw (projecting
 #: an unseen subject's true poses onto the leave-one-subject-out basis leaves 32.8 mm PA-MPJPE on the
 #: CMU walks); this fit keeps the basis where the 2D does not decide (depth) and the 2D where it
-#: does.  Chosen on CMU subjects 02, 07, 08, 133 (`monocap bench unseen` reports every subject).
-PERSON_FIT = RefineConfig(w_data=10.0, w_prior=0.1, mirror=False)
+#: does.  Chosen on CMU subjects 02, 07, 08, 133 (`monocap bench unseen` reports every subject), then
+#: ``w_data`` 10 -> 30 (2026-12-18): near the image plane a bone's depth sqrt(L^2 - l^2) turns a
+#: millimetre of image-plane misfit into centimetres, so clean 2D deserves a tighter tie.  Measured on the
+#: first walk of the 24 CMU subjects other than 35, camera paths 0 and 1, split by subject into two halves
+#: (alternate subjects), PA-MPJPE walk-wide + fit, halves / all: clean w_data 3 22.64 / 20.11 / 21.38, 10
+#: 22.04 / 19.44 / 20.74, 20 21.74 / 19.07 / 20.41, 30 21.58 / 18.89 / 20.23, 50 21.49 / 18.70 / 20.10 (but
+#: 42.64 worst at 500 iterations instead of 39.74: the L-BFGS no longer settles), 100 22.37 / 18.62 / 20.49;
+#: 10 % missing 10 -> 30: 21.25 -> 20.76; KCS + fit clean 26.05 -> 25.89 (w_bone 30 or 100, w_accel 1 or
+#: 10, w_prior 0.03 or 0.3 instead: no better than 0.1 mm, mostly worse).  Noisy 2D is unaffected: the
+#: weight there is set by :data:`PERSON_FIT_W_AT_REF` (below 30 from a noise of 1.9 mm on).
+PERSON_FIT = RefineConfig(w_data=30.0, w_prior=0.1, mirror=False)
 #: :func:`person_fit_config`: ``w_data = min(PERSON_FIT.w_data, PERSON_FIT_W_AT_REF * (ref / sigma)^2)``,
 #: sigma the 2D noise in metres (a Gaussian likelihood's weight is 1 / sigma^2).  On subjects 02, 07,
 #: 08, 133 with 5 % noise (sigma 12-31 mm) the best constant weight was 0.3-1 (w 10: worse than no
-#: fit at all), on clean 2D (sigma ~ 1 mm) 10.
+#: fit at all), on clean 2D (sigma ~ 1 mm) 10 (30 since 2026-12-18, above).
 PERSON_FIT_W_AT_REF = 0.5
 PERSON_FIT_SIGMA_REF_M = 0.015
 

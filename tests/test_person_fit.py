@@ -29,7 +29,8 @@ def test_person_fit_lowers_the_error_of_the_basis_on_an_unseen_walker(fn):
         assert bone_length_std(fit.poses_3d, sk).mean() < 2.0        # mm
         # and the 2D explained (clean input): well under a pixel
         assert fit.diagnostics["reprojection_px"][0] < 1.0
-    # measured: pca 27.5 -> 19.6 and 21.7 -> 12.8 mm; periodic 32.2 -> 20.4 and 29.8 -> 16.6 mm
+    # measured (w_data 30): pca 27.2 -> 19.6 and 21.6 -> 14.1 mm; periodic 32.2 -> 20.3 and 29.8 -> 19.9 mm
+    # (w_data 10 before 2026-12-18: 19.7, 12.8; 20.4, 16.6)
     assert min(gains) > 4.0, gains
 
 

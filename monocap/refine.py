@@ -76,7 +76,9 @@ class RefineConfig:
 #: 22.04 / 19.44 / 20.74, 20 21.74 / 19.07 / 20.41, 30 21.58 / 18.89 / 20.23, 50 21.49 / 18.70 / 20.10 (but
 #: 42.64 worst at 500 iterations instead of 39.74: the L-BFGS no longer settles), 100 22.37 / 18.62 / 20.49;
 #: 10 % missing 10 -> 30: 21.25 -> 20.76; KCS + fit clean 26.05 -> 25.89 (w_bone 30 or 100, w_accel 1 or
-#: 10, w_prior 0.03 or 0.3 instead: no better than 0.1 mm, mostly worse).  Noisy 2D is unaffected: the
+#: 10, w_prior 0.03 or 0.3 instead: no better than 0.1 mm, mostly worse); k=6 + fit 27.45 -> 27.32, periodic
+#: + fit 29.12 -> 28.89.  Worse on subject 35 (every 3rd walk, paths 0 and 1): k=6 + fit 17.15 -> 18.16, periodic +
+#: fit 18.91 -> 21.16, where walk-wide + fit 14.33 -> 14.07, KCS + fit 17.57 -> 17.36.  Noisy 2D is unaffected: the
 #: weight there is set by :data:`PERSON_FIT_W_AT_REF` (below 30 from a noise of 1.9 mm on).
 PERSON_FIT = RefineConfig(w_data=30.0, w_prior=0.1, mirror=False)
 #: :func:`person_fit_config`: ``w_data = min(PERSON_FIT.w_data, PERSON_FIT_W_AT_REF * (ref / sigma)^2)``,

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from .errors import InputError
-from .options import count, fraction, non_negative, non_negative_count, number, positive
+from .options import count, fraction, non_negative, non_negative_count, number, positive, unit_interval
 
 __all__ = ["OneLineParser", "add_lift_options", "check_lift_options", "filter_spec", "FILTER_OPTIONS", "check_output",
            "output_problem", "number", "positive", "non_negative", "fraction", "count", "non_negative_count", "formats",
@@ -157,6 +157,10 @@ def add_lift_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fit-2d", choices=["auto", "on", "off"], default="auto",
                    help="refine each RepNet pose towards its own 2D keeping symmetric bone lengths "
                         "(monocap.repnet.fit2d); auto = on for photos")
+    p.add_argument("--detector-3d", type=unit_interval, metavar="WEIGHT",
+                   help="with the fit to the 2D: the weight of the detector's own 3D (BlazePose's world landmarks, "
+                        "from the same detection call) in the pose the fit starts from, 0..1; 0 = the lifter's pose "
+                        "alone (default 0.75, chosen on LSP photos: monocap.repnet.fit2d)")
     p.add_argument("--mirror-average", choices=["auto", "on", "off"], default="auto",
                    help="auto, repnet, supervised: average each lift with the lift of the mirrored 2D (Lifter."
                         "lift_mirror_averaged); auto = the lifter's default (on for RepNet, off for supervised)")
@@ -204,6 +208,11 @@ def check_lift_options(args) -> None:
         raise InputError(f"--model applies to --method auto, repnet and supervised, not {args.method}")
     if getattr(args, "mirror_average", "auto") != "auto" and args.method not in ("auto", "repnet", "supervised"):
         raise InputError(f"--mirror-average applies to --method auto, repnet and supervised, not {args.method}")
+    if getattr(args, "detector_3d", None) is not None:
+        if args.method not in ("auto", "repnet", "supervised"):
+            raise InputError(f"--detector-3d applies to --method auto, repnet and supervised, not {args.method}")
+        if args.fit_2d == "off":
+            raise InputError("--detector-3d applies to the fit to the 2D, which --fit-2d off turns off; drop one of them")
     if getattr(args, "formats", None) and "video" in args.formats and args.render == "none":
         raise InputError("--formats has video but --render is none; drop one of them")
     if args.people == "largest" and (args.track_gap is not None or args.track_min is not None):

@@ -97,8 +97,12 @@ def read_input_keypoints(path: Path) -> Keypoints2D:
             raise InputError(f"{path}: no 'keypoints_2d' to lift")
         W = d["keypoints_2d"]
         C = d["confidence"] if d["confidence"] is not None else np.ones(W.shape[:2])
-        return Keypoints2D(W, C, [f"{t:06d}" for t in range(len(W))], {}, str(path), d["skeleton"].name,
-                           skeleton=d["skeleton"].name, fps=d["fps"])
+        kp = Keypoints2D(W, C, [f"{t:06d}" for t in range(len(W))], {}, str(path), d["skeleton"].name,
+                         skeleton=d["skeleton"].name, fps=d["fps"])
+        world = d.get("detections_blazepose33_world")      # a lift's <stem>_2d.npz: the detector's own 3D too
+        if world is not None and np.shape(world) == (len(W), 33, 3):
+            kp.world = np.asarray(world, dtype=np.float64)
+        return kp
     return read_keypoint_file(path)
 
 

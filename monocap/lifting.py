@@ -49,10 +49,10 @@ LIFTERS = tuple(_REGISTRY_LIFTERS)
 #: at 5 % noise; KCS 37.2 -> 36.5 clean, 51.8 -> 46.9 at 5 % noise
 PERSON_FIT_METHODS = ("pca", "pca-periodic", "pca-auto", "kcs")
 #: what ``--method auto`` lifts with: the lifter the benchmarks of data unlike its training data show
-#: best (README, "Which lifter"): CMU subjects, motions and cameras never seen, PA-MPJPE 59.5 mm
-#: (RepNet) vs 83.4 (supervised; constant walking pose 77.6), LSP photos, label reprojection after
-#: the fit to the 2D 0.159 vs 0.167 torso lengths; on Human3.6M S9/S11 the supervised baseline is
-#: better (60.0 vs 81.2 mm) and stays one flag away (``--method supervised``)
+#: best (README, "Which lifter"): CMU subjects, motions and cameras never seen, PA-MPJPE 36.3 mm
+#: (RepNet with the mirror average) vs 83.4 (supervised; constant walking pose 77.6), LSP photos, label
+#: reprojection after the fit to the 2D 0.142 vs 0.155 torso lengths; on Human3.6M S9/S11 the supervised
+#: baseline is better (60.0 vs 71.7 mm) and stays one flag away (``--method supervised``)
 AUTO_LIFTER = "repnet"
 
 
@@ -81,7 +81,9 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
 
     ``refine``: temporal refinement of per-frame RepNet (None: on for >= 3 frames); ``fit_2d``:
     the single-image refinement of each RepNet pose towards its own 2D
-    (:mod:`monocap.repnet.fit2d`), for photos where no temporal constraint applies.
+    (:mod:`monocap.repnet.fit2d`), for photos where no temporal constraint applies; where ``kp``
+    holds the detector's own 3D (``kp.world``, BlazePose) the fit starts from the lifter's pose
+    blended with it (``fit_2d_config.detector_3d``, :data:`monocap.repnet.fit2d.DETECTOR_3D_WEIGHT`).
     """
     from .registry import METHODS, get_method
     sk = get_skeleton("h36m17")
@@ -131,8 +133,15 @@ def lift_keypoints(kp: Keypoints2D, method: str = "auto", *, model=None, refine:
         diag["model"] = str(rec.diagnostics["model"])
     if fit_2d and method in LIFTERS:
         t0 = time.perf_counter()
-        from .repnet.fit2d import fit_reconstruction
-        rec = fit_reconstruction(rec, Wg, mg, fit_2d_config)
+        from .repnet.fit2d import Fit2DConfig, blend_detector_3d, fit_reconstruction
+        cfg = fit_2d_config or Fit2DConfig()
+        if kp.world is not None and cfg.detector_3d > 0:     # the detector's own 3D too (BlazePose)
+            from .detect import blazepose_world_to_h36m17
+            rec = blend_detector_3d(rec, blazepose_world_to_h36m17(kp.world[good]), cfg.detector_3d)
+            if "detector_3d_weight" in rec.diagnostics:
+                diag["detector_3d"] = {"weight": cfg.detector_3d, "frames": rec.diagnostics["detector_3d_frames"],
+                                       "source": "MediaPipe BlazePose full, pose_world_landmarks"}
+        rec = fit_reconstruction(rec, Wg, mg, cfg)
         timings["fit_2d_s"] = time.perf_counter() - t0
         diag["fit_2d"] = True
     Xc = rec.poses_camera

@@ -33,8 +33,8 @@ from typing import Any
 
 from .errors import InputError
 
-__all__ = ["number", "positive", "non_negative", "fraction", "count", "non_negative_count", "option", "flag_of",
-           "add_method_options", "method_kwargs"]
+__all__ = ["number", "positive", "non_negative", "fraction", "unit_interval", "count", "non_negative_count", "option",
+           "flag_of", "add_method_options", "method_kwargs"]
 
 
 def number(kind: type = float, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
@@ -69,6 +69,7 @@ def number(kind: type = float, *, lo: float | None = None, hi: float | None = No
 positive = number(float, lo=0, lo_open=True)
 non_negative = number(float, lo=0)
 fraction = number(float, lo=0, hi=1, hi_open=True)
+unit_interval = number(float, lo=0, hi=1)
 count = number(int, lo=1)
 non_negative_count = number(int, lo=0)
 

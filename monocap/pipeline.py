@@ -68,7 +68,8 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
              refine: bool | None = None, fit_2d: bool | None = None, mode: str = "auto",
              focal: float | None = None, fps: float | None = None, render: str = "auto", tracking=None,
              people: str = "auto", track_gap: int | None = None, track_min: int | None = None,
-             progress: bool = True, log=_log.info, formats=None, filter_spec=None) -> dict:
+             progress: bool = True, log=_log.info, formats=None, filter_spec=None,
+             detector_3d: float | None = None) -> dict:
     """The whole ``monocap lift`` (see module doc).  Returns the report dict (also in report.json).
 
     ``input_path``: one path (image, folder, video, keypoint file) or a list of image files (a
@@ -81,6 +82,8 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
     (:func:`monocap.tracking.people_to_lift`): one result per tracked person, ``<stem>_person<N>.*``,
     the tracks in the report's ``people``.
     ``filter_spec``: a :class:`monocap.filters.FilterSpec` for sequences (None = no filter).
+    ``detector_3d``: with the fit to the 2D, the weight of the detector's own 3D (BlazePose's world
+    landmarks) in the pose the fit starts from, in [0, 1] (None = :data:`monocap.repnet.fit2d.DETECTOR_3D_WEIGHT`; 0 = off).
     """
     from .export import DEFAULT_FORMATS, parse_formats
     from .io.atomic import atomic_write
@@ -118,7 +121,7 @@ def run_lift(input_path, outdir, *, method: str = "auto", model=None, method_opt
                 log(people_info["note"])
         lift_args = dict(mode=mode, why=why, method=method, model=model, method_options=method_options, refine=refine,
                          fit_2d=fit_2d, focal=focal, fps=fps, render=render, log=log, formats=formats,
-                         filter_spec=filter_spec)
+                         filter_spec=filter_spec, detector_3d=detector_3d)
         if len(persons) == 1:
             report = _lift_and_write(persons[0][1], kind, src, inputs, out, timings=timings, **lift_args)
             for row in (people_info or {}).get("tracks", ()):        # one person tracked among noise
@@ -180,7 +183,8 @@ def _lift_people(persons, info, whole, kind, src, inputs, out: Path, timings: di
 
 
 def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, model, method_options, refine, fit_2d,
-                    focal, fps, render, timings, log, formats, stem: str | None = None, filter_spec=None) -> dict:
+                    focal, fps, render, timings, log, formats, stem: str | None = None, filter_spec=None,
+                    detector_3d: float | None = None) -> dict:
     from .export import root_trajectory, write_lift_outputs
     from .io.npz import save_monocap_npz
     stem = stem or _output_stem(inputs)
@@ -198,7 +202,8 @@ def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, mode
         files_2d["2d"] = out / f"{stem}_2d.npz"
         save_monocap_npz(files_2d["2d"], keypoints_2d=kp.keypoints_2d, confidence=kp.confidence,
                          skeleton="coco17", fps=fps, frame_names=np.asarray([str(n) for n in kp.frame_names]),
-                         detections_blazepose33=kp.raw)
+                         detections_blazepose33=kp.raw,
+                         **({"detections_blazepose33_world": kp.world} if kp.world is not None else {}))
     if kind != "keypoints" and kp.interrupted is not None:
         _log.warning(f"interrupted after {kp.interrupted} frame(s): lifting and writing those")
     if photos and refine:
@@ -207,8 +212,13 @@ def _lift_and_write(kp, kind, src, inputs, out: Path, *, mode, why, method, mode
     if photos and filter_spec is not None:
         _log.warning("--filter ignored: photos are lifted one by one (use --mode sequence for frames of one video)")
     from .filters import filter_lift
+    fit_cfg = None
+    if detector_3d is not None:
+        from .repnet.fit2d import Fit2DConfig
+        fit_cfg = Fit2DConfig(detector_3d=detector_3d)
     res = filter_lift(None if photos else filter_spec, fps, lambda k: lift_keypoints(
-        k, method, model=model, refine=False if photos else refine, method_options=method_options, fit_2d=use_fit), kp)
+        k, method, model=model, refine=False if photos else refine, method_options=method_options, fit_2d=use_fit,
+        fit_2d_config=fit_cfg), kp)
     timings.update(res.timings)
     t0 = time.perf_counter()
     cam = res.filled_poses() if not photos else np.nan_to_num(res.poses_cam)

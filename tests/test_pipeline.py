@@ -447,3 +447,29 @@ def test_lift_with_blazepose_world_landmarks(tmp_path):
     # keypoint files have no world landmarks
     _openpose_walk(tmp_path / "op")
     assert main(["lift", str(tmp_path / "op"), "-o", str(tmp_path / "o2"), "--method", "blazepose", "-q"]) == 2
+
+
+@needs_detect
+def test_photo_lift_blends_in_the_detectors_3d(tmp_path):
+    from monocap.repnet.fit2d import DETECTOR_3D_WEIGHT
+    assert main(["lift", str(FIXTURE), "-o", str(tmp_path / "a"), "-q", "--formats", "npz"]) == 0
+    rep = json.loads((tmp_path / "a" / "report.json").read_text())
+    assert rep["fit_2d"] and rep["diagnostics"]["detector_3d"]["weight"] == DETECTOR_3D_WEIGHT
+    assert rep["diagnostics"]["detector_3d"]["frames"] == 1
+    assert main(["lift", str(FIXTURE), "-o", str(tmp_path / "b"), "-q", "--formats", "npz", "--detector-3d", "0"]) == 0
+    rep0 = json.loads((tmp_path / "b" / "report.json").read_text())
+    assert "detector_3d" not in rep0["diagnostics"]
+    Xa = load_monocap_npz(tmp_path / "a" / "astronaut_256.npz")["poses_3d"]
+    Xb = load_monocap_npz(tmp_path / "b" / "astronaut_256.npz")["poses_3d"]
+    assert np.abs(Xa - Xb).max() > 0.01                      # metres: the blend moved the pose
+    # the 2D file the lift wrote keeps the detector's 3D: lifting it again as a photo gives the same 3D
+    assert main(["lift", str(tmp_path / "a" / "astronaut_256_2d.npz"), "-o", str(tmp_path / "d"), "-q", "--formats",
+                 "npz", "--mode", "photos"]) == 0
+    Xd = load_monocap_npz(tmp_path / "d" / "astronaut_256_2d.npz")["poses_3d"]
+    np.testing.assert_allclose(Xd, Xa, atol=1e-6)
+    with pytest.raises(SystemExit) as e:                      # argparse: the range
+        main(["lift", str(FIXTURE), "-o", str(tmp_path / "c"), "-q", "--detector-3d", "1.5"])
+    assert e.value.code == 2
+    for bad in (["--detector-3d", "0.5", "--method", "kcs"], ["--detector-3d", "0.5", "--fit-2d", "off"]):
+        assert main(["lift", str(FIXTURE), "-o", str(tmp_path / "c"), "-q", *bad]) == 2
+    assert not (tmp_path / "c").exists()

@@ -34,6 +34,8 @@ def lift_options(args) -> dict:
             "tracking": args.tracking, "people": args.people, "track_gap": args.track_gap, "track_min": args.track_min}
     if getattr(args, "mirror_average", "auto") != "auto":     # only when set: earlier ledgers stay valid
         opts["mirror_average"] = args.mirror_average
+    if getattr(args, "detector_3d", None) is not None:     # only when given: earlier ledgers stay valid
+        opts["detector_3d"] = args.detector_3d
     if getattr(args, "formats", None):      # only when given: a ledger of the default outputs stays valid
         opts["formats"] = list(args.formats)
     spec = filter_spec(args)
@@ -54,7 +56,7 @@ def run_lift_kwargs(opts: dict) -> dict:
             "focal": opts["focal"], "fps": opts["fps"], "render": opts["render"], "tracking": _tri(opts["tracking"]),
             "formats": opts.get("formats"),
             "people": opts.get("people", "auto"), "track_gap": opts.get("track_gap"), "track_min": opts.get("track_min"),
-            "filter_spec": _filter_spec(opts.get("filter"))}
+            "filter_spec": _filter_spec(opts.get("filter")), "detector_3d": opts.get("detector_3d")}
 
 
 def _filter_spec(d: dict | None):

@@ -7,7 +7,9 @@ head top, so the head top is not scored).  PCK@0.2: a labelled-visible joint is 
 0.2 x the torso size (label distance left shoulder - right hip, the usual LSP convention);
 reported over the detected images and over all 400 (a missed image scores 0).  Every detected
 image is lifted by every shipped lifter next to BlazePose's own 3D (``pose_world_landmarks`` of
-the same detection call, the baseline a user has for free), with ground-truth-free metrics:
+the same detection call, the baseline a user has for free), and as ``monocap lift`` lifts photos
+(RepNet's pose blended with BlazePose's 3D, then fitted to the 2D: :func:`monocap.repnet.fit2d.blend_detector_3d`),
+with ground-truth-free metrics:
 
 * symmetry error (Sec. 5.8.3: |left - right| over upper/lower arms, thighs, shins), mm, each pose
   first scaled to the total bone length of the h36m17 rest pose (one size for every method);
@@ -170,7 +172,7 @@ def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
 
     from ..detect import blazepose_world_to_h36m17
     from ..metrics import symmetry_error
-    from ..repnet.fit2d import fit_reconstruction
+    from ..repnet.fit2d import DETECTOR_3D_WEIGHT, blend_detector_3d, fit_reconstruction
     from ..lifters import reconstruct_repnet, reconstruct_supervised
     from ..lifters import default_model_path
     from ..skeleton import convert, get_skeleton
@@ -181,16 +183,18 @@ def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
     W, m, world, labels = W[keep], m[keep], world[keep], labels[:, :, keep]
     kept = [k for k, ok in zip(kept, keep) if ok]
     poses, timing = {}, {}
-    # (row, lift, the row of its fit to the 2D or None); "RepNet + mirror average + fit to 2D" is what monocap lift does
+    # (row, lift, the row of its fit to the 2D or None); monocap lift does "RepNet + mirror average + BlazePose 3D
+    # + fit to 2D" (below)
     runs = (("RepNet (shipped)", lambda: reconstruct_repnet(W, sk, m, model=default_model_path(), mirror_average=False),
              "RepNet + fit to 2D"),
             ("RepNet + mirror average", lambda: reconstruct_repnet(W, sk, m, model=default_model_path()),
              "RepNet + mirror average + fit to 2D"),
             ("supervised (shipped)", lambda: reconstruct_supervised(W, sk, m, model=default_supervised_path()),
              "supervised + fit to 2D"))
+    recs = {}
     for label, lift, fit_label in runs:
         t0 = time.perf_counter()
-        rec = lift()
+        rec = recs[label] = lift()
         timing[label] = (time.perf_counter() - t0) / len(W)
         poses[label] = rec.poses_camera
         if fit_label:
@@ -198,8 +202,17 @@ def compare_lifters(coco, cocoC, world, labels, kept, data_dir, args) -> dict:
             fit = fit_reconstruction(rec, W, m)
             timing[fit_label] = timing[label] + (time.perf_counter() - t0) / len(W)
             poses[fit_label] = fit.poses_camera
-    poses["BlazePose world landmarks"] = blazepose_world_to_h36m17(world)
+    bp = poses["BlazePose world landmarks"] = blazepose_world_to_h36m17(world)
     timing["BlazePose world landmarks"] = 0.0
+    # what monocap lift does with photos: the lifter's pose blended with the detector's own 3D, then the fit;
+    # and the fit alone on BlazePose's 3D (weight 1), to show what the blend adds to each of its parts
+    ma = "RepNet + mirror average"
+    for label, w in ((f"{ma} + BlazePose 3D ({DETECTOR_3D_WEIGHT:g}) + fit to 2D (lift)", DETECTOR_3D_WEIGHT),
+                     ("BlazePose world landmarks + fit to 2D", 1.0)):
+        t0 = time.perf_counter()
+        fit = fit_reconstruction(blend_detector_3d(recs[ma], bp, w), W, m)
+        timing[label] = (timing[ma] if w < 1 else 0.0) + (time.perf_counter() - t0) / len(W)
+        poses[label] = fit.poses_camera
     ref = depth_order(poses["BlazePose world landmarks"], sk)
     rows, out = [], {}
     for label, X in poses.items():

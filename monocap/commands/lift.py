@@ -37,11 +37,14 @@ def run(args) -> int:
                    refine=refine, fit_2d=fit_2d, mode=args.mode, focal=args.focal,
                    fps=args.fps, render=args.render, tracking=None if args.tracking == "auto" else args.tracking == "on",
                    people=args.people, track_gap=args.track_gap, track_min=args.track_min, formats=args.formats,
-                   progress=not args.quiet, log=log.info, filter_spec=filter_spec(args))
+                   progress=not args.quiet, log=log.info, filter_spec=filter_spec(args),
+                   detector_3d=args.detector_3d)
     ts = rep["timings_s"]
     parts = [f"{k[:-2]} {v:.2f} s" for k, v in ts.items() if k != "total_s"]
-    extras = [x for x, on in ((" + temporal refinement", rep["refined"]), (" + fit to the 2D", rep.get("fit_2d")))
-              if on]
+    d3 = (rep.get("diagnostics") or {}).get("detector_3d")
+    extras = [x for x, on in ((" + temporal refinement", rep["refined"]),
+                              (f" + BlazePose's 3D (weight {d3['weight']:g})" if d3 else "", d3),
+                              (" + fit to the 2D", rep.get("fit_2d"))) if on]
     log.info(f"{len(args.input)} input(s), {rep['frames']} frame(s) as {rep['mode']}, {rep['lifted']} lifted with "
              f"{rep['method']}{''.join(extras)}; {', '.join(parts)}; "
              f"{rep['frames'] / max(ts['total_s'], 1e-9):.1f} frames/s end to end")

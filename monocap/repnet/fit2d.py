@@ -22,6 +22,13 @@ held-out sequences of the training subjects (S5 Photo 2, S6 Sitting 1, S8 Eating
 on the shipped supervised baseline's output: PA-MPJPE 57.17 -> 56.72 mm, symmetry 98.0 -> 0.6 mm,
 mean reprojection 14.5 -> 9.5 px (``w_2d`` 3 pulls harder to the noisy detections and costs
 accuracy: 59.9 mm at ``w_prior`` 0.3).
+
+Where the detector also gave its own 3D of the person (BlazePose's ``pose_world_landmarks``, from
+the same call as its 2D), :func:`blend_detector_3d` first mixes it into the lifter's pose, in each
+camera frame (both are camera-aligned; the detector's pose scaled to the lifter's total bone
+length), with weight :data:`DETECTOR_3D_WEIGHT`; the fit then starts from and stays near the blend.
+The detector's 3D saw the image, the lifter only the 2D, and their errors are partly independent:
+on LSP photos (``monocap bench lsp``) the blend's label reprojection is below both.
 """
 from __future__ import annotations
 
@@ -34,7 +41,17 @@ from ..errors import InputError
 from ..methods.base import Reconstruction
 from ..skeleton import Skeleton
 
-__all__ = ["Fit2DConfig", "fit_reconstruction", "fit_to_2d", "symmetric_lengths"]
+__all__ = ["DETECTOR_3D_WEIGHT", "Fit2DConfig", "blend_detector_3d", "fit_reconstruction", "fit_to_2d",
+           "symmetric_lengths"]
+
+#: weight of the detector's own 3D in the pose the fit starts from (:func:`blend_detector_3d`; 0 = the
+#: lifter's pose alone).  Chosen on the even-numbered half of the 358 LSP photos BlazePose detects
+#: (RepNet + mirror average, label reprojection after the fit, torso lengths; weights 0 / 0.25 / 0.5 /
+#: 0.6 / 0.75 / 0.9 / 1: 0.1463 / 0.1412 / 0.1385 / 0.1378 / 0.1377 / 0.1386 / 0.1395, BlazePose's own
+#: 3D 0.1417); on the odd half 0.1383 -> 0.1337 (BlazePose 0.1389).  LSP has no 3D ground truth: this
+#: is the weight at which the 3D agrees best with what people labelled in the photos, not a
+#: measured 3D accuracy
+DETECTOR_3D_WEIGHT = 0.75
 
 
 @dataclass(frozen=True)
@@ -46,12 +63,16 @@ class Fit2DConfig:
     w_prior: float = 1.0
     w_cam: float = 1.0
     iterations: int = 40
+    #: weight of the detector's own 3D where there is one (:func:`blend_detector_3d`), in [0, 1]
+    detector_3d: float = DETECTOR_3D_WEIGHT
 
     def __post_init__(self):
         for k in ("w_2d", "w_bone", "w_prior", "w_cam"):
             v = getattr(self, k)
             if not np.isfinite(v) or v < 0:
                 raise InputError(f"Fit2DConfig.{k} must be finite and >= 0, got {v}")
+        if not 0.0 <= self.detector_3d <= 1.0:
+            raise InputError(f"the detector-3D weight must be in [0, 1] (0 = off), got {self.detector_3d}")
         if self.iterations < 1:
             raise InputError(f"Fit2DConfig.iterations must be >= 1, got {self.iterations}")
 
@@ -123,6 +144,39 @@ def fit_to_2d(poses: np.ndarray, cameras: np.ndarray, keypoints_2d: np.ndarray, 
     if not (np.isfinite(Xr).all() and np.isfinite(Kr).all()):      # never worse than the lifter's output
         return X0 - X0[:, r:r + 1], np.asarray(cameras, dtype=np.float64)
     return Xr, Kr
+
+
+def blend_detector_3d(rec: Reconstruction, detector_poses: np.ndarray, weight: float = DETECTOR_3D_WEIGHT
+                      ) -> Reconstruction:
+    """``rec``'s poses blended with a detector's own 3D of the same frames, ``detector_poses (T, J, 3)``
+    on ``rec``'s skeleton, root-relative, in the camera frame (x right, y down, z away; BlazePose's
+    world landmarks through :func:`monocap.detect.blazepose_world_to_h36m17`): per frame
+    ``(1 - weight) * rec.poses_camera + weight * k * detector``, ``k`` scaling the detector's pose to
+    the lifter's total bone length.  The result is in the camera frame (each camera ``s [I | 0]``
+    with the lifter's scale ``s`` and translation); frames where the detector gave no (finite) 3D
+    keep the lifter's pose and camera."""
+    from ..skeleton import bone_lengths
+    D = np.asarray(detector_poses, dtype=np.float64)
+    X = rec.poses_camera
+    r = rec.skeleton.root
+    X = X - X[:, r:r + 1]
+    if D.shape != X.shape:
+        raise InputError(f"blend_detector_3d: detector poses {D.shape} do not match the lifted poses {X.shape}")
+    ok: np.ndarray = np.asarray(np.isfinite(D).all(axis=(1, 2)))
+    if not 0.0 <= weight <= 1.0:
+        raise InputError(f"the detector-3D weight must be in [0, 1] (0 = off), got {weight}")
+    if weight == 0.0 or not ok.any():
+        return rec
+    D = np.where(ok[:, None, None], D - D[:, r:r + 1], 0.0)
+    k = bone_lengths(X, rec.skeleton).sum(-1) / np.maximum(bone_lengths(D, rec.skeleton).sum(-1), 1e-12)
+    blend = (1.0 - weight) * X + weight * k[:, None, None] * D
+    s = camera_scale(rec.cameras)
+    cams = np.zeros_like(rec.cameras)
+    cams[:, 0, 0] = cams[:, 1, 1] = s
+    poses = np.where(ok[:, None, None], blend, rec.poses_3d - rec.poses_3d[:, r:r + 1])
+    cams = np.where(ok[:, None, None], cams, rec.cameras)
+    return Reconstruction(poses, cams, rec.translations, rec.skeleton,
+                          {**rec.diagnostics, "detector_3d_weight": float(weight), "detector_3d_frames": int(ok.sum())})
 
 
 def fit_reconstruction(rec: Reconstruction, keypoints_2d: np.ndarray, visible: np.ndarray,

@@ -10,7 +10,7 @@ torch = pytest.importorskip("torch")
 from monocap.data import demo_walk  # noqa: E402
 from monocap.metrics import symmetry_error  # noqa: E402
 from monocap.repnet.data import make_training_set, rotate_2d, upright_rotation  # noqa: E402
-from monocap.repnet.fit2d import Fit2DConfig, fit_to_2d, symmetric_lengths  # noqa: E402
+from monocap.repnet.fit2d import Fit2DConfig, blend_detector_3d, fit_reconstruction, fit_to_2d, symmetric_lengths  # noqa: E402,E501
 from monocap.lifters import load_lifter  # noqa: E402
 from monocap.repnet.model import PoseCameraNet, RepNetConfig  # noqa: E402
 from monocap.repnet.store import save_model  # noqa: E402
@@ -174,6 +174,57 @@ def test_fit_to_2d_rejects_bad_shapes_and_weights():
         fit_to_2d(X0, K0[:3], Wn, V, SK)
     with pytest.raises(InputError, match="w_prior"):
         Fit2DConfig(w_prior=-1.0)
+
+
+def _lift_and_truth():
+    """A noisy "lift" of the demo walk as a Reconstruction in pixels, its 2D, and the truth in each camera frame."""
+    from monocap.camera import camera_rotation, estimate_weak_perspective
+    from monocap.methods.base import Reconstruction
+    P, W, V = _walk_2d(3)
+    P = P - P[:, :1]
+    K, t = estimate_weak_perspective(W, P, V)
+    X0 = P + np.random.default_rng(1).normal(0, 0.04, P.shape)
+    X0 -= X0[:, :1]
+    truth_cam = P @ np.swapaxes(camera_rotation(K), 1, 2)
+    return Reconstruction(X0, K, t, SK, {}), W, V, truth_cam
+
+
+def test_blend_detector_3d_mixes_in_the_camera_frame():
+    rec, W, V, truth = _lift_and_truth()
+    assert blend_detector_3d(rec, truth, 0.0) is rec
+    one = blend_detector_3d(rec, 2.0 * truth, 1.0)           # the detector's scale does not matter
+    from monocap.skeleton import bone_lengths
+    k = bone_lengths(rec.poses_3d, SK).sum(-1) / bone_lengths(truth, SK).sum(-1)
+    np.testing.assert_allclose(one.poses_camera, k[:, None, None] * truth, atol=1e-9)
+    np.testing.assert_allclose(one.translations, rec.translations)
+    half = blend_detector_3d(rec, truth, 0.5)
+    np.testing.assert_allclose(half.poses_camera, 0.5 * rec.poses_camera + 0.5 * k[:, None, None] * truth, atol=1e-9)
+    assert half.diagnostics["detector_3d_weight"] == 0.5 and half.diagnostics["detector_3d_frames"] == len(W)
+    # a frame without the detector's 3D keeps the lifter's pose and camera
+    D = truth.copy()
+    D[2, 5] = np.nan
+    part = blend_detector_3d(rec, D, 0.5)
+    np.testing.assert_allclose(part.poses_3d[2], rec.poses_3d[2])
+    np.testing.assert_allclose(part.cameras[2], rec.cameras[2])
+    assert part.diagnostics["detector_3d_frames"] == len(W) - 1
+    with pytest.raises(InputError, match=r"in \[0, 1\]"):
+        blend_detector_3d(rec, truth, 1.5)
+    with pytest.raises(InputError, match="do not match"):
+        blend_detector_3d(rec, truth[:3], 0.5)
+    with pytest.raises(InputError, match=r"in \[0, 1\]"):
+        Fit2DConfig(detector_3d=-0.1)
+
+
+def test_fit_from_the_blend_uses_the_detectors_3d():
+    # a detector whose 3D is right (the truth) pulls the fitted depth towards it; the fit alone cannot
+    from monocap.metrics import pa_mpjpe
+    rec, W, V, truth = _lift_and_truth()
+    alone = fit_reconstruction(rec, W, V)
+    blended = fit_reconstruction(blend_detector_3d(rec, truth, 0.75), W, V)
+    e_alone = pa_mpjpe(alone.poses_camera, truth).mean()
+    e_blend = pa_mpjpe(blended.poses_camera, truth).mean()
+    assert e_blend < 0.6 * e_alone, (e_alone, e_blend)
+    assert symmetry_error(blended.poses_camera, SK).mean() < 5.0
 
 
 def test_mirror_average_is_mirror_equivariant_and_keeps_mean_bone_lengths():

@@ -85,7 +85,8 @@ def _gauss_newton(Wc: np.ndarray, Xc: np.ndarray, mw: np.ndarray, R: np.ndarray,
         Y = Xc @ np.swapaxes(R, 1, 2)                    # (T, J, 3) = R x_j
         r = (Wc - s[:, None, None] * Y[..., :2]) * sq
         # d(R exp([w]) x)/dw = -R [x]x ; first two rows, times s
-        Jw = -s[:, None, None, None] * np.einsum("tab,tjbc->tjac", R[:, :2], _skew(Xc))   # (T, J, 2, 3)
+        # row a of -R [x]x is -(r_a^T [x]x) = (x x r_a)^T
+        Jw = s[:, None, None, None] * np.cross(Xc[:, :, None, :], R[:, None, :2, :])        # (T, J, 2, 3)
         Jac = (np.concatenate([Jw, Y[..., :2, None]], -1) * sq[..., None]).reshape(T, 2 * J, 4)
         H = np.swapaxes(Jac, 1, 2) @ Jac
         g = np.swapaxes(Jac, 1, 2) @ r.reshape(T, 2 * J, 1)

@@ -77,11 +77,11 @@ class KCSOptions:
 @single_blas_thread
 def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                     initial_pose: np.ndarray | None = None, lam: float = 0.05, noise_lam: float = 20.0,
-                    iterations: int = 10, svt_iterations: int = 20, bone_step: bool = True,
+                    iterations: int = 18, svt_iterations: int = 20, bone_step: bool = True,
                     length_slack: float = 0.2, sign_prior: float = 0.01, knee_weight: float = 1.0,
                     camera_regime: str = "auto",
-                    extra_weight: float = 0.2, gamma: float = 0.0, noise_smooth: float = 2000.0, tol: float = 1e-4,
-                    denoise: bool = True, verbose: bool = False) -> Reconstruction:
+                    extra_weight: float = 0.2, gamma: float = 0.0, noise_smooth: float = 2000.0, tol: float = 0.0,
+                    denoise: bool = True, keep_best: int | None = 6, verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints with the KCS method (Algorithm 2).
 
     Args:
@@ -95,7 +95,13 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             RMS spread); larger = closer to the initial configuration.
         noise_lam: added to ``lam`` per unit of the estimated 2D noise (normalised units, see
             :func:`estimate_noise_px`), so noisy input is smoothed more; 0 = fixed ``lam``.
-        iterations: outer camera/shape alternations (Algorithm 2 ``while``).
+        iterations: outer camera/shape alternations (Algorithm 2 ``while``).  The depth signs keep
+            improving long after the reprojection error has settled (depth does not move the 2D), so
+            the default runs 18 (the most that keep 1000 frames within 2 s on one core) instead of
+            stopping on the reprojection (``tol``); first walk of each of the 24 CMU subjects other than
+            35, camera paths 0 and 1, PA-MPJPE, clean: 10 iterations with the reprojection stop 26.69
+            mm, 18 without it and ``keep_best`` 25.04, 20 24.54, 24 24.16, 40 23.35 (4.1 s per 1000
+            frames); 40: 10 % missing 30.70 -> 29.92, 5 % noise 38.78 -> 38.67.
         svt_iterations: proximal-gradient (SVT) steps per shape step.
         bone_step: enforce constant bone lengths (see module docstring); ``False`` = literal
             Algorithm 2.
@@ -117,7 +123,18 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         noise_smooth: shape step, weight of a temporal second-difference penalty on the bone
             deformations per unit of ``(estimated noise / 2D spread)^2``, so it is negligible on
             clean input (noise ~0.1 px) and about 1 (the data term's scale) at 5 % noise; 0 = off.
-        tol: stop when the relative change of the reprojection error is below this.
+        tol: stop when the relative change of the reprojection error is below this (0 = run every
+            iteration, the default: see ``iterations``).
+        keep_best: with the bone step, return the iterate from this one on whose bone lengths vary
+            least over the sequence (mean over bones of std / mean: Prop. 1's constraint, which the
+            soft bone step does not meet exactly), not the last; None = the last.  The alternation
+            does not settle: depth signs flip back and forth from one iteration to the next, and
+            with 10 % missing joints the last of 100 iterations was far worse than the 10th (35.4
+            against 30.7 mm, same walks).  Among the criteria tried for choosing the iterate
+            (first walks of the 24 subjects, path 0, iterations 6-40), the bone-length variation
+            follows the error best (mean within-walk correlation 0.72 clean, 0.44 at 10 % missing;
+            the reprojection error -0.08, the objective of Eq. 4.47 0.20, the 3D acceleration 0.15):
+            clean 22.54 mm for the 40th iterate -> 21.52 (best iterate, oracle: 20.87).
         denoise: first smooth each joint's 2D over time with the Gaussian whose width Stein's unbiased
             risk estimate picks for the estimated noise (:func:`monocap.filters.gaussian_sure`; none on
             clean input), and set the noise-dependent weights above from the geometric mean of the
@@ -181,6 +198,9 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     eb = np.array([b for _, b in skeleton.extra_bones], dtype=int)
     rank = 0
     regime = None
+    tree_p = np.array([p for p, _ in skeleton.bones[:nt]])
+    tree_c = np.array([c for _, c in skeleton.bones[:nt]])
+    best: tuple | None = None          # (bone-length variation, iteration, X, K, t) of the iterate kept
 
     for it in range(iterations):
         # ---- shape step: FISTA on 1/2 ||sqrt(m)(W - X K^T - t)||^2 + lam ||dB||_*  (Eq. 4.47)
@@ -245,20 +265,29 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         # ---- camera step (Eq. 4.50-4.53)
         K, tr = estimate_weak_perspective(Wn, X, m, init=K, gamma=gamma)
         history.append(reprojection_rms(Wn, m, X, K, tr) * spread)
+        if bone_step and keep_best is not None and it + 1 >= keep_best:
+            lb = np.linalg.norm(X[:, tree_c] - X[:, tree_p], axis=-1)                # (T, b)
+            cv = float((lb.std(0) / np.maximum(lb.mean(0), 1e-12)).mean())
+            if best is None or cv < best[0]:
+                best = (cv, it + 1, X.copy(), K.copy(), tr.copy())
         if verbose:
             print(f"kcs iteration {it + 1}: reprojection {history[-1]:.3f} px, rank {rank}")
         if it > 0 and abs(history[-3] - history[-1]) <= tol * max(history[-1], 1e-12):
             break
 
+    kept = len(ranks)
+    if best is not None:
+        _, kept, X, K, tr = best
+        history = history[: 1 + 2 * kept]          # ends with the reprojection of what is returned
     # back to input pixels: x = spread * (X K^T + t) + mu
     K_px = K * spread
     t_px = tr * spread + mu
-    diag = {"method": "kcs", "unobserved_joints": unobserved_joints(m, skeleton), "reprojection_px": history, "rank": ranks, "iterations": len(ranks),
+    diag = {"method": "kcs", "unobserved_joints": unobserved_joints(m, skeleton), "reprojection_px": history, "rank": ranks, "iterations": len(ranks), "kept_iteration": kept,
             "noise_px": noise_in, "denoise_sigma_frames": denoise_sigma, "noise_px_used": noise_px, "lam": lam_used, "camera_regime": regime, "runtime_s": time.perf_counter() - t_start,
             "options": {"lam": lam, "noise_lam": noise_lam, "iterations": iterations,
                         "svt_iterations": svt_iterations, "bone_step": bone_step, "length_slack": length_slack,
                         "sign_prior": sign_prior, "knee_weight": knee_weight, "camera_regime": camera_regime, "extra_weight": extra_weight,
-                        "gamma": gamma, "noise_smooth": noise_smooth, "denoise": denoise}}
+                        "gamma": gamma, "noise_smooth": noise_smooth, "denoise": denoise, "keep_best": keep_best}}
     return Reconstruction(poses_3d=X, cameras=K_px, translations=t_px, skeleton=skeleton, diagnostics=diag)
 
 
@@ -300,10 +329,14 @@ def _smooth_signs(a: np.ndarray, zref: np.ndarray, prior: float) -> np.ndarray:
     zi = sg[:, None, None, None]
     zj = sg[None, :, None, None]
     zk = sg[None, None, :, None]
+    # transition + unary costs of every frame at once: (T - 2, s_{t-2}, s_{t-1}, s_t, n)
+    step = (zk * a[2:, None, None, None] - 2 * zj * a[1:-1, None, None, None] + zi * a[:-2, None, None, None]) ** 2
+    step += disagree[2:, None, None]
     for t in range(2, T):
-        tot = cost[:, :, None, :] + (zk * a[t] - 2 * zj * a[t - 1] + zi * a[t - 2]) ** 2 + disagree[t][None, None]
-        back[t] = np.argmin(tot, axis=0)
-        cost = np.min(tot, axis=0)
+        c0 = cost[0][:, None, :] + step[t - 2, 0]                            # from s_{t-2} = +
+        c1 = cost[1][:, None, :] + step[t - 2, 1]                            # from s_{t-2} = -
+        back[t] = c1 < c0                                                     # argmin, ties to the first
+        cost = np.minimum(c0, c1)
     idx = np.zeros((T, n), dtype=np.int64)
     flat = cost.reshape(4, n).argmin(0)
     idx[T - 2], idx[T - 1] = flat // 2, flat % 2

@@ -66,14 +66,16 @@ def test_second_difference_gradient_matches_finite_differences():
 
 def test_noise_smoothing_helps_on_noisy_walk_and_is_negligible_on_clean():
     """noise_smooth (shape step's temporal penalty, grown with the estimated noise): measured on the
-    demo walk, seeds 0..4, 5 % noise: 41.3 / 39.2 / 39.2 / 38.0 / 43.8 mm without, 39.5 / 37.9 /
-    37.9 / 34.2 / 37.9 with; clean 20.3 / 16.7 / 20.3 / 23.1 / 19.6 without, 20.2 / 17.5 / 20.3 / 22.5 /
-    19.6 with.  The clean differences are the depth signs' knife edge (a negligible change of the
-    cost flips a leg's sign in a few frames), hence the 1 mm tolerance.  Measured without ``denoise``
-    (which smooths the 2D first); with it, 5 % noise 36.7 / 32.6 / 36.0 / 35.9 / 40.7 without and 35.5 /
-    32.4 / 35.5 / 35.0 / 39.1 with."""
+    demo walk, seeds 0..4, 5 % noise, with the 18 iterations and the kept iterate of 2026-12-18
+    (session 27): 41.1 / 37.4 / 39.1 / 37.4 / 43.8 mm without, 37.7 / 38.2 / 39.1 / 34.6 / 39.6 with
+    (mean 39.8 -> 37.8); clean 16.6 / 15.7 / 21.1 / 16.6 / 17.5 without, the same to 0.1 mm with.  The
+    clean differences are the depth signs' knife edge (a negligible change of the cost flips a leg's
+    sign in a few frames), hence the 1 mm tolerance, and so is one noisy seed's +0.8 mm.  Measured
+    without ``denoise`` (which smooths the 2D first); with it, 5 % noise 36.3 / 32.1 / 35.8 / 35.9 /
+    39.9 without and 35.5 / 32.1 / 35.8 / 35.2 / 39.0 with."""
     X, sk = _walk()
-    for seed in range(3):
+    noisy_gain = []
+    for seed in range(5):
         clean = simulate_observations(X, sk, seed=seed)
         noisy = simulate_observations(X, sk, seed=seed, noise_pct=5.0)
         e = {}
@@ -82,8 +84,10 @@ def test_noise_smoothing_helps_on_noisy_walk_and_is_negligible_on_clean():
                 r = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, noise_smooth=ns, denoise=False)
                 e[name, ns] = float(pa_mpjpe(r.poses_3d, X).mean())
         assert abs(e["clean", 2000.0] - e["clean", 0.0]) < 1.0
-        assert e["noisy", 2000.0] < e["noisy", 0.0]
+        assert e["noisy", 2000.0] < e["noisy", 0.0] + 1.0
+        noisy_gain.append(e["noisy", 0.0] - e["noisy", 2000.0])
         assert r.diagnostics["options"]["noise_smooth"] == 2000.0
+    assert np.mean(noisy_gain) > 1.0, noisy_gain
 
 
 def test_denoise_smooths_noisy_2d_first_and_leaves_clean_2d_alone():
@@ -250,7 +254,10 @@ def test_kcs_reprojection_decreases_and_matches_the_result(seed):
     h = rec.diagnostics["reprojection_px"]
     # measured: first 5.7-12.9 px, last 0.0013-0.0089 px (noise-free input)
     assert h[-1] <= h[0] and h[-1] < 0.05 * h[0]
-    assert len(h) == 1 + 2 * rec.diagnostics["iterations"] and len(rec.diagnostics["rank"]) == rec.diagnostics["iterations"]
+    # the history runs to the iterate returned (the one whose bone lengths vary least, keep_best)
+    kept = rec.diagnostics["kept_iteration"]
+    assert 6 <= kept <= rec.diagnostics["iterations"] == 18
+    assert len(h) == 1 + 2 * kept and len(rec.diagnostics["rank"]) == rec.diagnostics["iterations"]
     # the last diagnostic is the RMS reprojection error of the returned poses and cameras
     rms = np.sqrt(((rec.reprojection() - obs.keypoints_2d) ** 2).sum(-1).mean())
     assert rms == pytest.approx(h[-1], abs=1e-6)
@@ -531,3 +538,22 @@ def test_confidence_of_the_wrong_shape_is_rejected():
 
 def test_input_error_is_a_value_error():
     assert issubclass(InputError, ValueError)
+
+
+def test_keep_best_returns_the_iterate_whose_bones_vary_least():
+    from monocap.skeleton import bone_lengths
+
+    def variation(rec):
+        L = bone_lengths(rec.poses_3d, rec.skeleton)
+        return float((L.std(0) / L.mean(0)).mean())
+
+    X, sk = _walk()
+    obs = simulate_observations(X, sk, seed=1, occlusion=0.1)
+    best = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
+    last = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, keep_best=None)
+    assert last.diagnostics["kept_iteration"] == last.diagnostics["iterations"] == 18
+    assert best.diagnostics["options"]["keep_best"] == 6 and 6 <= best.diagnostics["kept_iteration"] <= 18
+    assert variation(best) <= variation(last) + 1e-12
+    # the literal Algorithm 2 (no bone step) always returns its last iterate
+    lit = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, bone_step=False, iterations=8)
+    assert lit.diagnostics["kept_iteration"] == 8

@@ -62,7 +62,7 @@ class KCSOptions:
     """The options of :func:`reconstruct_kcs` a user sets (``monocap reconstruct --method kcs``);
     the others keep the function's defaults."""
     lam: float = option(0.05, "nuclear-norm weight", type=non_negative)
-    iterations: int = option(10, "camera/shape alternations", type=count)
+    iterations: int = option(18, "camera/shape alternations (the iterate whose bone lengths vary least is kept)", type=count)
     gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
     length_slack: float = option(0.2, "softness of the bone-length constraint", type=non_negative)
     knee_weight: float = option(1.0, "weight of 'knees and elbows do not bend backwards' (and 'the shoulders face the way the hips do') in the depth signs (0 = off)",

@@ -54,6 +54,11 @@ __all__ = ["DETECTOR_3D_WEIGHT", "Fit2DConfig", "blend_detector_3d", "fit_recons
 DETECTOR_3D_WEIGHT = 0.75
 
 
+def _check_detector_weight(weight: float) -> None:
+    if not 0.0 <= weight <= 1.0:
+        raise InputError(f"the detector-3D weight must be in [0, 1] (0 = off), got {weight}")
+
+
 @dataclass(frozen=True)
 class Fit2DConfig:
     """Weights of :func:`fit_to_2d` (module docstring)."""
@@ -71,8 +76,7 @@ class Fit2DConfig:
             v = getattr(self, k)
             if not np.isfinite(v) or v < 0:
                 raise InputError(f"Fit2DConfig.{k} must be finite and >= 0, got {v}")
-        if not 0.0 <= self.detector_3d <= 1.0:
-            raise InputError(f"the detector-3D weight must be in [0, 1] (0 = off), got {self.detector_3d}")
+        _check_detector_weight(self.detector_3d)
         if self.iterations < 1:
             raise InputError(f"Fit2DConfig.iterations must be >= 1, got {self.iterations}")
 
@@ -163,8 +167,7 @@ def blend_detector_3d(rec: Reconstruction, detector_poses: np.ndarray, weight: f
     if D.shape != X.shape:
         raise InputError(f"blend_detector_3d: detector poses {D.shape} do not match the lifted poses {X.shape}")
     ok: np.ndarray = np.asarray(np.isfinite(D).all(axis=(1, 2)))
-    if not 0.0 <= weight <= 1.0:
-        raise InputError(f"the detector-3D weight must be in [0, 1] (0 = off), got {weight}")
+    _check_detector_weight(weight)
     if weight == 0.0 or not ok.any():
         return rec
     D = np.where(ok[:, None, None], D - D[:, r:r + 1], 0.0)

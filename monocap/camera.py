@@ -71,11 +71,17 @@ def _expm_so3(w: np.ndarray) -> np.ndarray:
 def _gauss_newton(Wc: np.ndarray, Xc: np.ndarray, mw: np.ndarray, R: np.ndarray, s: np.ndarray, iterations: int,
                   gamma: float, reference: ArrayLike | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Gauss-Newton on ``sum_j m_j |Wc_j - s P R x_j|^2 (+ gamma^2 J |K - ref|^2)`` over
-    ``R <- R exp([w]x)`` and ``s``, batched over the first axis.  Returns ``(R, s, residual)``."""
+    ``R <- exp([w]x) R`` and ``s``, batched over the first axis.  Returns ``(R, s, residual)``.
+
+    With ``y_j = R x_j`` (camera frame) the residual rows of joint j have the Jacobians
+    ``sqrt(m_j) [0, s y_z, -s y_y, y_x]`` (x) and ``sqrt(m_j) [-s y_z, 0, s y_x, y_y]`` (y) with respect
+    to ``(w, s)``, so the normal equations need only the weighted second moments of ``y`` and of the
+    residual with ``y``: no Jacobian is formed."""
     T, J, _ = Wc.shape
     ref = None if reference is None else np.asarray(reference, dtype=np.float64)
     lam = gamma ** 2 * J
-    sq = np.sqrt(mw)
+    m = mw[..., 0]                                       # (T, J)
+    Wm = Wc * mw
     for it in range(iterations):
         if gamma > 0 and ref is None and it == 2:
             Kc = s[:, None, None] * R[:, :2]
@@ -83,21 +89,24 @@ def _gauss_newton(Wc: np.ndarray, Xc: np.ndarray, mw: np.ndarray, R: np.ndarray,
             ref[1:-1] = 0.5 * (Kc[:-2] + Kc[2:])
             ref[0], ref[-1] = Kc[1] if T > 1 else Kc[0], Kc[-2] if T > 1 else Kc[-1]
         Y = Xc @ np.swapaxes(R, 1, 2)                    # (T, J, 3) = R x_j
-        r = (Wc - s[:, None, None] * Y[..., :2]) * sq
-        # d(R exp([w]) x)/dw = -R [x]x ; first two rows, times s
-        # row a of -R [x]x is -(r_a^T [x]x) = (x x r_a)^T
-        Jw = s[:, None, None, None] * np.cross(Xc[:, :, None, :], R[:, None, :2, :])        # (T, J, 2, 3)
-        Jac = (np.concatenate([Jw, Y[..., :2, None]], -1) * sq[..., None]).reshape(T, 2 * J, 4)
-        H = np.swapaxes(Jac, 1, 2) @ Jac
-        g = np.swapaxes(Jac, 1, 2) @ r.reshape(T, 2 * J, 1)
+        Ym = Y * mw
+        M = np.swapaxes(Ym, 1, 2) @ Y                    # (T, 3, 3) sum_j m_j y_j y_j^T
+        N = np.swapaxes(Wm, 1, 2) @ Y - s[:, None, None] * M[:, :2]   # (T, 2, 3) sum_j m_j rho_j y_j^T
+        s2, z = s ** 2, np.zeros(T)
+        H = np.stack([np.stack([s2 * M[:, 2, 2], z, -s2 * M[:, 0, 2], -s * M[:, 1, 2]], -1),
+                      np.stack([z, s2 * M[:, 2, 2], -s2 * M[:, 1, 2], s * M[:, 0, 2]], -1),
+                      np.stack([-s2 * M[:, 0, 2], -s2 * M[:, 1, 2], s2 * (M[:, 0, 0] + M[:, 1, 1]), z], -1),
+                      np.stack([-s * M[:, 1, 2], s * M[:, 0, 2], z, M[:, 0, 0] + M[:, 1, 1]], -1)], -2)
+        g = np.stack([-s * N[:, 1, 2], s * N[:, 0, 2], s * (N[:, 1, 0] - N[:, 0, 1]), N[:, 0, 0] + N[:, 1, 1]], -1)
         if gamma > 0 and ref is not None:
             K = s[:, None, None] * R[:, :2]
-            dK_dw = s[:, None, None, None] * np.einsum("tab,kbc->tack", R[:, :2], _skew(np.eye(3)))  # (T,2,3,3)
+            # d(exp([w]) R)/dw_k = [e_k]x R: rows a of K change by s ([e_k]x R)_a
+            dK_dw = s[:, None, None, None] * np.einsum("kab,tbc->tack", _skew(np.eye(3))[:, :2], R)  # (T,2,3,3)
             JK = np.concatenate([dK_dw, R[:, :2][..., None]], -1).reshape(T, 6, 4)
             H = H + lam * np.swapaxes(JK, 1, 2) @ JK
-            g = g + lam * np.swapaxes(JK, 1, 2) @ (ref - K).reshape(T, 6, 1)
-        delta = np.linalg.solve(H + 1e-9 * np.eye(4), g)[..., 0]
-        R = R @ _expm_so3(delta[:, :3])
+            g = g + lam * (np.swapaxes(JK, 1, 2) @ (ref - K).reshape(T, 6, 1))[..., 0]
+        delta = np.linalg.solve(H + 1e-9 * np.eye(4), g[..., None])[..., 0]
+        R = _expm_so3(delta[:, :3]) @ R
         s = s + delta[:, 3]
         if np.abs(delta).max() < 1e-10:
             break

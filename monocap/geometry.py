@@ -120,10 +120,30 @@ def random_rotation(rng: np.random.Generator, size: tuple[int, ...] = ()) -> np.
 def orthonormalize_rows(M: np.ndarray) -> np.ndarray:
     """Nearest matrix with orthonormal rows (all singular values set to 1), ``(..., m, n)``, m <= n.
 
-    Used for the weak-perspective camera start values (thesis Sec. 4.1.2, after Eq. 4.11).
+    Used for the weak-perspective camera start values (thesis Sec. 4.1.2, after Eq. 4.11).  Two rows
+    (a camera) take the closed form ``(M M^T)^(-1/2) M`` (the 2 x 2 square root is
+    ``(A + sqrt(det A) I) / sqrt(tr A + 2 sqrt(det A))``), the same polar factor as the SVD's ``U V^T``
+    without a batched SVD; rank-deficient ones go through the SVD.
     """
-    U, _, Vt = np.linalg.svd(M, full_matrices=False)
-    return U @ Vt
+    M = np.asarray(M, dtype=np.float64)
+    if M.shape[-2] != 2:
+        U, _, Vt = np.linalg.svd(M, full_matrices=False)
+        return U @ Vt
+    A = M @ np.swapaxes(M, -1, -2)                                   # (..., 2, 2)
+    tr = A[..., 0, 0] + A[..., 1, 1]
+    det = A[..., 0, 0] * A[..., 1, 1] - A[..., 0, 1] * A[..., 1, 0]
+    ok = det > 1e-12 * tr ** 2
+    d = np.sqrt(np.where(ok, det, 1.0))
+    tau = np.sqrt(np.where(ok, tr, 1.0) + 2 * d)
+    S = (A + d[..., None, None] * np.eye(2)) / tau[..., None, None]   # sqrt(A)
+    detS = S[..., 0, 0] * S[..., 1, 1] - S[..., 0, 1] * S[..., 1, 0]
+    inv = np.stack([np.stack([S[..., 1, 1], -S[..., 0, 1]], -1),
+                    np.stack([-S[..., 1, 0], S[..., 0, 0]], -1)], -2) / np.where(ok, detS, 1.0)[..., None, None]
+    out = inv @ M
+    if not ok.all():
+        U, _, Vt = np.linalg.svd(M[~ok], full_matrices=False)
+        out[~ok] = U @ Vt
+    return out
 
 
 @overload

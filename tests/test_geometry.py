@@ -181,3 +181,21 @@ def test_chain_forward_composes_local_rotations_and_own_frame_offsets():
     np.testing.assert_allclose(P3, P, atol=1e-12)
     with pytest.raises(ValueError, match="exactly one"):
         chain_forward(parents, off, np.zeros((1, 3)))
+
+
+def test_orthonormalize_rows_closed_form_is_the_svd_polar_factor():
+    rng = np.random.default_rng(3)
+    M = rng.normal(size=(200, 2, 3))
+    M[5, 1] = 2 * M[5, 0]                                       # rank 1: the SVD path
+    M[6] = 0.0
+    M[7, 1] = M[7, 0] + 1e-9 * rng.normal(size=3)                # nearly rank 1
+    U, _, Vt = np.linalg.svd(M, full_matrices=False)
+    out = orthonormalize_rows(M)
+    assert np.allclose(out, U @ Vt, atol=1e-6)
+    ok = np.r_[0:5, 8:200]
+    assert np.abs(out[ok] - (U @ Vt)[ok]).max() < 1e-12
+    assert np.allclose(out[ok] @ np.swapaxes(out[ok], 1, 2), np.eye(2))
+    assert np.allclose(orthonormalize_rows(M[0]), (U @ Vt)[0])  # one camera, no batch axis
+    A = rng.normal(size=(4, 3, 3))                               # three rows: the SVD as before
+    U3, _, V3 = np.linalg.svd(A)
+    assert np.allclose(orthonormalize_rows(A), U3 @ V3)

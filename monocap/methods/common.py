@@ -76,7 +76,7 @@ def svt(M: np.ndarray, tau: float) -> tuple[np.ndarray, int]:
         return np.zeros_like(M), 0
     V = V[:, keep]
     shrink = (S[keep] - tau) / S[keep]
-    return ((M @ V) * shrink) @ V.T, int(keep.sum())
+    return M @ ((V * shrink) @ V.T), int(keep.sum())
 
 
 def second_difference(x: np.ndarray) -> np.ndarray:

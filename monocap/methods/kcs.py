@@ -40,7 +40,6 @@ from __future__ import annotations
 import functools
 import itertools
 import time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,7 +61,7 @@ class KCSOptions:
     """The options of :func:`reconstruct_kcs` a user sets (``monocap reconstruct --method kcs``);
     the others keep the function's defaults."""
     lam: float = option(0.05, "nuclear-norm weight", type=non_negative)
-    iterations: int = option(18, "camera/shape alternations (the iterate whose bone lengths vary least is kept)", type=count)
+    iterations: int = option(24, "camera/shape alternations (the iterate whose bone lengths vary least is kept)", type=count)
     gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
     length_slack: float = option(0.2, "softness of the bone-length constraint", type=non_negative)
     knee_weight: float = option(1.0, "weight of 'knees and elbows do not bend backwards' (and 'the shoulders face the way the hips do') in the depth signs (0 = off)",
@@ -77,7 +76,7 @@ class KCSOptions:
 @single_blas_thread
 def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                     initial_pose: np.ndarray | None = None, lam: float = 0.05, noise_lam: float = 20.0,
-                    iterations: int = 18, svt_iterations: int = 20, bone_step: bool = True,
+                    iterations: int = 24, svt_iterations: int = 20, bone_step: bool = True,
                     length_slack: float = 0.2, sign_prior: float = 0.01, knee_weight: float = 1.0,
                     camera_regime: str = "auto",
                     extra_weight: float = 0.2, gamma: float = 0.0, noise_smooth: float = 2000.0, tol: float = 0.0,
@@ -97,11 +96,13 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             :func:`estimate_noise_px`), so noisy input is smoothed more; 0 = fixed ``lam``.
         iterations: outer camera/shape alternations (Algorithm 2 ``while``).  The depth signs keep
             improving long after the reprojection error has settled (depth does not move the 2D), so
-            the default runs 18 (the most that keep 1000 frames within 2 s on one core) instead of
-            stopping on the reprojection (``tol``); first walk of each of the 24 CMU subjects other than
-            35, camera paths 0 and 1, PA-MPJPE, clean: 10 iterations with the reprojection stop 26.69
-            mm, 18 without it and ``keep_best`` 25.04, 20 24.54, 24 24.16, 40 23.35 (4.1 s per 1000
-            frames); 40: 10 % missing 30.70 -> 29.92, 5 % noise 38.78 -> 38.67.
+            the default runs 24 (the most that keep 1000 frames within 2 s on one core: 1.7 s) instead
+            of stopping on the reprojection (``tol``); first walk of each of the 24 CMU subjects other
+            than 35, camera paths 0 and 1, PA-MPJPE, clean / 10 % missing / 5 % noise: 10 iterations
+            with the reprojection stop 26.69 / 30.70 / 38.78 mm, 18 without it and ``keep_best`` 25.04 /
+            30.21 / 38.45, 24 24.19 / 30.12 / 38.55, 26 24.07 / 30.00 / 38.57, 40 23.35 / 29.92 / 38.67.
+            Fewer proximal steps per shape step for more alternations cost at noise and missing joints
+            (30 x 10 steps: 24.65 / 33.16 / 44.94).
         svt_iterations: proximal-gradient (SVT) steps per shape step.
         bone_step: enforce constant bone lengths (see module docstring); ``False`` = literal
             Algorithm 2.
@@ -171,7 +172,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     nt = skeleton.num_tree_bones
     C = skeleton.C[:, :nt]              # (J, b) Eq. 4.35, tree bones
     Dm = skeleton.D[:nt]                # (b, J) Eq. 4.36: bones -> root-relative joints
-    DT = np.ascontiguousarray(Dm.T)
+    D3 = np.kron(Dm, np.eye(3))         # (3b, 3J): rows of bones (T, 3b) @ D3 = rows of joints (T, 3J)
+    D3T = np.ascontiguousarray(D3.T)
 
     noise_in = noise_px = estimate_noise_px(W, m)
     denoise_sigma = [0.0] * J
@@ -201,7 +203,9 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
     tree_p = np.array([p for p, _ in skeleton.bones[:nt]])
     tree_c = np.array([c for _, c in skeleton.bones[:nt]])
     best: tuple | None = None          # (bone-length variation, iteration, X, K, t) of the iterate kept
+    mm = m[..., None]
 
+    X0f = X0.reshape(-1)
     for it in range(iterations):
         # ---- shape step: FISTA on 1/2 ||sqrt(m)(W - X K^T - t)||^2 + lam ||dB||_*  (Eq. 4.47)
         dB = (C.T @ (X - X0)).reshape(T, -1)
@@ -216,10 +220,13 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         # temporal smoothness of the bone deformations, grown with the estimated 2D noise
         w_s = noise_smooth * (noise_px / spread) ** 2 * float(np.median(camera_scale(K))) ** 2
         L += 16.0 * w_s                 # ||D2^T D2||_2 <= 16
+        # the data term's gradient w.r.t. the joints, m (X K^T + t - W) K = m X (K^T K) + m (t - W) K,
+        # with the bones -> joints map as one matrix product on the (T, 3b) rows
+        KtK = np.swapaxes(K, 1, 2) @ K                                                # (T, 3, 3)
+        g0 = ((tr[:, None, :] - Wn) @ K) * mm                                         # (T, J, 3)
         for _ in range(svt_iterations):
-            Xy = X0 + DT @ Y.reshape(T, -1, 3)
-            r = (weak_perspective_project(Xy, K, tr) - Wn) * m[..., None]        # (T, J, 2)
-            gX = r @ K
+            Xy = (X0f + Y @ D3).reshape(T, J, 3)
+            gX = (Xy @ KtK) * mm + g0
             if ea.size:
                 # gradient of w/4 sum (|x_a - x_b|^2 - l^2)^2, the extra links' length constancy
                 d = Xy[:, ea] - Xy[:, eb]
@@ -227,7 +234,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
                 # numpy's stub types ufunc.at's indices as integer arrays only; a tuple index is valid
                 np.add.at(gX, (slice(None), ea), gd)        # type: ignore[arg-type]
                 np.add.at(gX, (slice(None), eb), -gd)       # type: ignore[arg-type]
-            gB = (Dm @ gX).reshape(T, -1)
+            gB = gX.reshape(T, -1) @ D3T
             if w_s > 0 and T >= 3:
                 gB = gB + w_s * second_difference_adjoint(second_difference(Y), T)
             dB_new, rank = svt(Y - gB / L, lam_used / L)
@@ -235,7 +242,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             Y = dB_new + ((a - 1) / a_new) * (dB_new - dB_prev)
             dB_prev, a = dB_new, a_new
         ranks.append(rank)
-        X = X0 + DT @ dB_prev.reshape(T, -1, 3)
+        X = (X0f + dB_prev @ D3).reshape(T, J, 3)
 
         # ---- bone step: constant diag(Psi) (Prop. 1) with depths along each camera's view axis
         if bone_step:
@@ -325,18 +332,19 @@ def _smooth_signs(a: np.ndarray, zref: np.ndarray, prior: float) -> np.ndarray:
     w = prior * np.maximum((a ** 2).mean(0), 1e-12)                         # (n,)
     disagree = np.stack([zref < 0, zref >= 0], 1) * w                        # (T, 2, n): cost of +/-
     cost = disagree[0][:, None, :] + disagree[1][None, :, :]                 # state (s_{t-1}, s_t)
-    back = np.zeros((T, 2, 2, n), dtype=np.int8)
+    back = np.zeros((T, 2, 2, n), dtype=bool)
     zi = sg[:, None, None, None]
     zj = sg[None, :, None, None]
     zk = sg[None, None, :, None]
     # transition + unary costs of every frame at once: (T - 2, s_{t-2}, s_{t-1}, s_t, n)
     step = (zk * a[2:, None, None, None] - 2 * zj * a[1:-1, None, None, None] + zi * a[:-2, None, None, None]) ** 2
     step += disagree[2:, None, None]
+    tot = np.empty((2, 2, 2, n))
+    cost = cost.copy()
     for t in range(2, T):
-        c0 = cost[0][:, None, :] + step[t - 2, 0]                            # from s_{t-2} = +
-        c1 = cost[1][:, None, :] + step[t - 2, 1]                            # from s_{t-2} = -
-        back[t] = c1 < c0                                                     # argmin, ties to the first
-        cost = np.minimum(c0, c1)
+        np.add(cost[:, :, None, :], step[t - 2], out=tot)                    # (s_{t-2}, s_{t-1}, s_t, n)
+        np.less(tot[1], tot[0], out=back[t])                                  # argmin, ties to the first
+        np.minimum(tot[0], tot[1], out=cost)
     idx = np.zeros((T, n), dtype=np.int64)
     flat = cost.reshape(4, n).argmin(0)
     idx[T - 2], idx[T - 1] = flat // 2, flat % 2
@@ -516,28 +524,41 @@ def _pair_signs(sg: np.ndarray, a: np.ndarray, z: np.ndarray, idx: np.ndarray, e
     """Depth signs of bone groups ``idx`` (k, n) chosen jointly by a Viterbi pass over frames: the
     smoothness and the agreement with the current depth ``z`` of :func:`_smooth_signs` for every bone,
     plus ``extra`` (T, k, 2^n), the cost of each sign combination of :func:`_sign_combos` per frame
-    (pairs: :data:`_COMBOS`); returns ``sg`` with those bones' signs replaced."""
+    (pairs: :data:`_COMBOS`); returns ``sg`` with those bones' signs replaced.
+
+    The smoothness ``sum_q (z_t - 2 z_{t-1} + z_{t-2})^2`` of combinations ``(c_{t-2}, c_{t-1}, c_t)``
+    is, up to terms that do not depend on the signs (and so do not change the choice), the sum of three
+    products of sign-weighted depths ``G(t, t') = S diag(a_t a_t') S^T`` (``S`` the combinations):
+    ``-4 G(t, t-1)[c_t, c_{t-1}] + 2 G(t, t-2)[c_t, c_{t-2}] - 4 G(t-1, t-2)[c_{t-1}, c_{t-2}]``."""
     T, (k, n) = len(a), idx.shape
     combos = _sign_combos(n)
     C = len(combos)
     ak = a[:, idx]                                                                       # (T, k, n)
-    zs = combos[None, None] * ak[:, :, None]                                             # (T, k, C, n)
     w = prior * np.maximum((ak ** 2).mean(0), 1e-12)                                     # (k, n)
     unary = ((np.where(z[:, idx] >= 0, 1.0, -1.0)[:, :, None] * combos[None, None] < 0) * w[:, None]).sum(-1)
     unary = unary + extra                                                                # (T, k, C)
+
+    def gram(u: np.ndarray) -> np.ndarray:               # (frames, k, n) -> (frames, k, C, C): S diag(u) S^T
+        return (combos * u[:, :, None, :]) @ combos.T
+
+    g1 = gram(ak[1:] * ak[:-1])                          # g1[t - 1] = G(t, t-1), axes (c_t, c_{t-1})
+    g2 = gram(ak[2:] * ak[:-2])                          # g2[t - 2] = G(t, t-2), axes (c_t, c_{t-2})
     cost = unary[0][:, :, None] + unary[1][:, None, :]                                   # (k, C, C)
-    back = np.zeros((T, k, C, C), dtype=np.int8)
-    block = max(1, 2_000_000 // (k * C ** 3 * n))        # frames whose transition costs are computed at once
+    back = np.zeros((T, k, C, C), dtype=np.intp)
+    flat = np.arange(k * C * C) * C
+    block = max(1, 2_000_000 // (k * C ** 3))            # frames whose transition costs are computed at once
     for t0 in range(2, T, block):
         t1 = min(T, t0 + block)
-        # transition costs, state (c_{t-2}, c_{t-1}) -> c_t: (frames, k, C, C, C)
-        # axes (frames, k, j, l, i): the reduced state i = c_{t-2} last, so that the reductions are contiguous
-        d = zs[t0:t1, :, None, :, None] - 2 * zs[t0 - 1:t1 - 1, :, :, None, None] + zs[t0 - 2:t1 - 2, :, None, None, :]
-        step = (d ** 2).sum(-1) + unary[t0:t1, :, None, :, None]
+        # transition + unary costs, state (c_{t-2}, c_{t-1}) -> c_t, axes (frames, k, j, l, i) with
+        # j = c_{t-1}, l = c_t and the reduced i = c_{t-2} last, so that the reductions are contiguous
+        step = (-4.0 * np.swapaxes(g1[t0 - 1:t1 - 1], -1, -2)[..., None]
+                + 2.0 * g2[t0 - 2:t1 - 2][:, :, None]
+                - 4.0 * g1[t0 - 2:t1 - 2][:, :, :, None]
+                + unary[t0:t1, :, None, :, None])
         for t in range(t0, t1):
             tot = cost.swapaxes(1, 2)[:, :, None, :] + step[t - t0]                      # (k, j, l, i)
-            back[t] = tot.argmin(-1)
-            cost = tot.min(-1)                                                           # (k, j, l)
+            b = tot.argmin(-1, out=back[t])
+            cost = tot.reshape(-1)[flat + b.reshape(-1)].reshape(k, C, C)               # (k, j, l)
     kk = np.arange(k)
     c = np.zeros((T, k), dtype=np.int64)
     f = cost.reshape(k, -1).argmin(1)
@@ -569,6 +590,26 @@ def _mirror_lengths(L: np.ndarray, lower: np.ndarray, seen_full: np.ndarray, pai
             out[i] = L[j]
     out = np.maximum(out, lower)
     return keep * out + (1.0 - keep) * L
+
+
+def _observed_percentiles(x: np.ndarray, ok: np.ndarray, qs: tuple[float, ...]) -> list[np.ndarray]:
+    """Per column of ``x`` ``(T, n)`` the percentiles ``qs`` of the entries where ``ok``, linearly
+    interpolated (``np.nanpercentile`` with the others NaN, without its per-column loop); NaN for a
+    column with none."""
+    v = np.sort(np.where(ok, x, np.inf), axis=0)
+    n = ok.sum(0)
+    cols = np.arange(x.shape[1])
+    out = []
+    for q in qs:
+        pos = q / 100.0 * np.maximum(n - 1, 0)
+        lo = np.floor(pos).astype(np.intp)
+        hi = np.minimum(lo + 1, np.maximum(n - 1, 0))
+        f = pos - lo
+        a, b = v[lo, cols], v[hi, cols]
+        with np.errstate(invalid="ignore"):              # inf - inf in a column with none
+            val = np.where(f > 0, a + (b - a) * f, a)
+        out.append(np.where(n > 0, val, np.nan))
+    return out
 
 
 def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: float, obs_weight: float,
@@ -603,11 +644,8 @@ def _bone_step(X, K, s, skeleton: Skeleton, both, Wn, slack: float, sign_prior: 
     obs = (Wn[:, Ch] - Wn[:, P]) / s[:, None, None]      # (T, b, 2) observed image-plane bones
     bxy = np.where(both[..., None], obs_weight * obs + (1 - obs_weight) * b3[..., :2], b3[..., :2])
     lxy2 = (bxy ** 2).sum(-1)
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)          # a bone never seen: no percentile (NaN)
-        # noise lengthens a projected bone: E|b + n|^2 = |b|^2 + 4 sigma^2 (two joints, two coordinates)
-        q90, q95 = np.nanpercentile(np.where(both, np.sqrt(np.maximum(lxy2 - 4 * sigma_len ** 2, 0.0)), np.nan),
-                                    [90, 95], axis=0)
+    # noise lengthens a projected bone: E|b + n|^2 = |b|^2 + 4 sigma^2 (two joints, two coordinates)
+    q90, q95 = _observed_percentiles(np.sqrt(np.maximum(lxy2 - 4 * sigma_len ** 2, 0.0)), both, (90, 95))
     med3 = np.median(np.linalg.norm(b3, axis=-1), axis=0)
     # a bone that lies (nearly) in the image plane in some frames shows its length there: its image
     # length's 95th percentile, where that is at least 0.9 x the current 3D median (capped at 1.03 x),

@@ -78,6 +78,10 @@ def add_train_parser(sub) -> None:
                    help="mirror half of every 2D and 3D batch left-right (data augmentation)")
     q.add_argument("--w-sym", type=non_negative, default=0.0,
                    help="weight of a generator loss on left/right bone-length differences (0 = the thesis's losses)")
+    q.add_argument("--input-noise", type=non_negative, default=0.0, metavar="SD",
+                   help="Gaussian noise on the generator's 2D input, std drawn per pose from [0, SD] in units of the "
+                        "normalised 2D (a standing person is about 5 tall); the reprojection loss keeps the 2D as "
+                        "given (0 = off)")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -170,7 +174,7 @@ def cmd_train(args) -> int:
     decay = tuple(float(x) for x in args.lr_decay_epochs.split(",") if x.strip())
     tcfg = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, lr_decay_epochs=decay,
                        critic_steps=args.critic_steps, norm=args.norm, joint_weights=args.joint_weights,
-                       dropout=args.dropout, w_sym=args.w_sym, mirror=args.mirror, seed=args.seed, max_minutes=args.max_minutes, val_every=args.val_every,
+                       dropout=args.dropout, w_sym=args.w_sym, mirror=args.mirror, input_noise=args.input_noise, seed=args.seed, max_minutes=args.max_minutes, val_every=args.val_every,
                        checkpoint_every=args.checkpoint_every, threads=args.threads, half=not args.float32,
                        select=SELECT[args.select], ema_half_life=args.ema_half_life)
     info = {"data": data_info, "command": "monocap " + " ".join(shlex.quote(a) for a in sys.argv[1:]),

@@ -7,6 +7,10 @@ batch of 3D poses; it makes ``critic_steps`` critic updates, then one generator 
 * critic: ``D(fake) - D(real) + gp_weight * (||grad D(mix)|| - 1)^2``;
 * generator: ``-D(X) + w_rep L_rep(W, K X) + w_cam L_cam(K) + w_sym L_sym(X)``, where ``L_sym`` is
   the mean absolute difference of the left and right bone lengths (0 by default, as in the thesis);
+* with ``input_noise`` > 0 the generator sees each 2D pose with Gaussian noise of a standard deviation
+  drawn per pose between 0 and ``input_noise`` (in the normalised 2D's units, where a standing person
+  is about 5 tall), while the reprojection loss still compares with the 2D pose as given: the
+  network learns to lift jittered detections to poses that fit the detection (a denoising task);
 * with ``mirror``, half of each batch of 2D poses and half of each batch of real 3D poses are
   mirrored left-right (x negated, left and right joints swapped): a person's mirror image is a
   person, so the data double and neither side of the body is preferred.
@@ -73,6 +77,7 @@ class TrainConfig(RunOptions):
     dropout: float = 0.2
     w_sym: float = 0.0
     mirror: bool = False
+    input_noise: float = 0.0
     select: tuple[str, ...] = ()
     ema_half_life: float = 0.0
 
@@ -81,7 +86,8 @@ class TrainConfig(RunOptions):
             raise ValueError(f"norm must be 'l1' or 'fro', got {self.norm!r}")
         if self.joint_weights not in ("released", "uniform"):
             raise ValueError(f"joint_weights must be 'released' or 'uniform', got {self.joint_weights!r}")
-        if self.batch_size < 2 or self.epochs <= 0 or self.critic_steps < 1 or self.w_sym < 0 or self.ema_half_life < 0:
+        if self.batch_size < 2 or self.epochs <= 0 or self.critic_steps < 1 or self.w_sym < 0 or self.ema_half_life < 0 \
+                or not 0 <= self.input_noise < 1:
             raise ValueError(f"invalid TrainConfig {self}")
         self.select = tuple(self.select)
 
@@ -260,7 +266,12 @@ def train_repnet(poses_3d: np.ndarray, keypoints_2d: np.ndarray, visible: np.nda
             vis = vis * (~drop)
             w = _renormalise(w, vis)
         wts = vis * jw
-        X, K = gen(w)
+        w_in = w
+        if cfg.input_noise > 0:      # the target of the reprojection stays w
+            sd = torch.rand(B, 1, 1, generator=rng) * cfg.input_noise
+            w_in = w + sd * torch.randn(w.shape, generator=rng) * vis[..., None]
+            w_in[:, skeleton.root] = 0.0
+        X, K = gen(w_in)
         for _ in range(cfg.critic_steps):
             real = data.poses3d[torch.randint(0, N, (B,), generator=rng)]
             if cfg.mirror:

@@ -557,3 +557,44 @@ def test_keep_best_returns_the_iterate_whose_bones_vary_least():
     # the literal Algorithm 2 (no bone step) always returns its last iterate
     lit = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, bone_step=False, iterations=8)
     assert lit.diagnostics["kept_iteration"] == 8
+
+
+def test_pair_signs_is_the_exact_minimum_over_all_sign_sequences():
+    """The Viterbi pass (which drops the sign-free terms of the smoothness) against brute force: every
+    sign sequence of a bone pair over 6 frames, the full cost of :func:`_pair_signs`' docstring."""
+    import itertools
+    from monocap.methods.kcs import _COMBOS, _pair_signs
+    rng = np.random.default_rng(0)
+    T = 6
+    for trial in range(5):
+        a = rng.random((T, 3)) * 0.2
+        z = rng.normal(size=(T, 3)) * 0.1
+        extra = rng.random((T, 1, 4)) * 0.01
+        sg = np.where(z >= 0, 1.0, -1.0)
+        prior = 0.01
+        got = _pair_signs(sg, a, z, np.array([[0, 2]]), extra, prior)
+        w = prior * np.maximum((a[:, [0, 2]] ** 2).mean(0), 1e-12)
+        best, arg = np.inf, None
+        for seq in itertools.product(range(4), repeat=T):
+            s = _COMBOS[list(seq)]                                    # (T, 2)
+            zz = s * a[:, [0, 2]]
+            cost = ((zz[2:] - 2 * zz[1:-1] + zz[:-2]) ** 2).sum()
+            cost += ((np.sign(z[:, [0, 2]]) * s < 0) * w).sum() + extra[np.arange(T), 0, list(seq)].sum()
+            if cost < best - 1e-15:
+                best, arg = cost, s
+        assert np.array_equal(got[:, [0, 2]], arg), trial
+        assert np.array_equal(got[:, 1], sg[:, 1])                   # bones outside the group keep theirs
+
+
+def test_observed_percentiles_match_nanpercentile():
+    from monocap.methods.kcs import _observed_percentiles
+    rng = np.random.default_rng(1)
+    x = rng.random((300, 6))
+    ok = rng.random((300, 6)) > 0.3
+    ok[:, 3] = False                        # never observed: NaN
+    ok[:, 4] = False
+    ok[7, 4] = True                         # once
+    got = np.array(_observed_percentiles(x, ok, (90, 95)))
+    ref = np.array([np.nanpercentile(np.where(ok[:, c], x[:, c], np.nan), [90, 95]) if ok[:, c].any()
+                    else [np.nan, np.nan] for c in range(6)]).T
+    assert np.allclose(got, ref, equal_nan=True)

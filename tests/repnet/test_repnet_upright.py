@@ -261,3 +261,23 @@ def test_mirror_average_is_mirror_equivariant_and_keeps_mean_bone_lengths():
     assert np.allclose(KA, K)
     assert reconstruct_repnet(obs.keypoints_2d, sk, obs.confidence).diagnostics["mirror_average"] is True
     assert reconstruct_supervised(obs.keypoints_2d, sk, obs.confidence).diagnostics["mirror_average"] is False
+
+
+def test_input_noise_changes_what_the_generator_sees_and_is_validated(tmp_path):
+    torch.set_num_threads(1)
+    P, W, V = _walk_2d()
+    ts = make_training_set(P, W, V, SK, upright=True, val_pairs=(W, V, P), n_val=40)
+    mcfg = RepNetConfig(num_joints=17, hidden=32, critic_hidden=16, kcs_hidden=16, upright=True)
+    weights = {}
+    for noise in (0.0, 0.0, 0.1):
+        cfg = TrainConfig(epochs=1, batch_size=16, lr=1e-3, lr_decay_epochs=(), val_every=10 ** 6,
+                          checkpoint_every=10 ** 6, half=False, input_noise=noise)
+        out = tmp_path / f"n{len(weights)}.safetensors"
+        info = train_repnet(ts.poses_3d, ts.keypoints_2d, ts.visible, SK, out, model_cfg=mcfg, cfg=cfg,
+                            progress=False, log=lambda m: None)
+        assert info["train"]["input_noise"] == noise
+        weights[len(weights)] = next(load_lifter(out).net.parameters()).detach().clone()
+    assert torch.equal(weights[0], weights[1])            # seeded: noise 0 is reproducible
+    assert not torch.allclose(weights[0], weights[2])     # the noise reached the generator
+    with pytest.raises(ValueError):
+        TrainConfig(input_noise=-0.1)

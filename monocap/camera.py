@@ -99,12 +99,15 @@ def _gauss_newton(Wc: np.ndarray, Xc: np.ndarray, mw: np.ndarray, R: np.ndarray,
                       np.stack([-s * M[:, 1, 2], s * M[:, 0, 2], z, M[:, 0, 0] + M[:, 1, 1]], -1)], -2)
         g = np.stack([-s * N[:, 1, 2], s * N[:, 0, 2], s * (N[:, 1, 0] - N[:, 0, 1]), N[:, 0, 0] + N[:, 1, 1]], -1)
         if gamma > 0 and ref is not None:
-            K = s[:, None, None] * R[:, :2]
-            # d(exp([w]) R)/dw_k = [e_k]x R: rows a of K change by s ([e_k]x R)_a
-            dK_dw = s[:, None, None, None] * np.einsum("kab,tbc->tack", _skew(np.eye(3))[:, :2], R)  # (T,2,3,3)
-            JK = np.concatenate([dK_dw, R[:, :2][..., None]], -1).reshape(T, 6, 4)
-            H = H + lam * np.swapaxes(JK, 1, 2) @ JK
-            g = g + lam * (np.swapaxes(JK, 1, 2) @ (ref - K).reshape(T, 6, 1))[..., 0]
+            # d(exp([w]) R)/dw_k = [e_k]x R, so the rows (k1, k2) of K = s R_{1:2} move by s (0, -r3), s (r3, 0),
+            # s (-r2, r1) and, with s, (r1, r2): orthonormal directions, J_K^T J_K = diag(s^2, s^2, 2 s^2, 2)
+            dK = ref - s[:, None, None] * R[:, :2]                                   # (T, 2, 3)
+            r1, r2, r3 = R[:, 0], R[:, 1], R[:, 2]
+            d0, d1 = dK[:, 0], dK[:, 1]
+            H = H + lam * np.stack([s2, s2, 2 * s2, np.full(T, 2.0)], -1)[:, :, None] * np.eye(4)
+            g = g + lam * np.stack([-s * (r3 * d1).sum(-1), s * (r3 * d0).sum(-1),
+                                    s * ((r1 * d1).sum(-1) - (r2 * d0).sum(-1)),
+                                    (r1 * d0).sum(-1) + (r2 * d1).sum(-1)], -1)
         delta = np.linalg.solve(H + 1e-9 * np.eye(4), g[..., None])[..., 0]
         R = _expm_so3(delta[:, :3]) @ R
         s = s + delta[:, 3]

@@ -200,3 +200,32 @@ def test_world_to_camera_is_r_times_x_minus_t():
     T = rng.normal(size=3)
     X = rng.normal(size=(17, 3))
     assert np.allclose(world_to_camera(X, R, T), (R @ (X - T).T).T)
+
+
+def test_gauss_newton_camera_is_a_local_minimum_of_its_objective():
+    """The moment-form Gauss-Newton (with and without the flip regulariser) ends where no small
+    rotation or scale change of a camera lowers ``sum_j m_j |w_j - K x_j - t|^2 + gamma^2 J |K - ref|^2``."""
+    from monocap.camera import _expm_so3
+    rng = np.random.default_rng(0)
+    T, J = 30, 17
+    X = rng.normal(size=(T, J, 3))
+    R = random_rotation(rng, (T,))
+    K = 2.0 * R[:, :2]
+    W = X @ np.swapaxes(K, 1, 2) + rng.normal(size=(T, J, 2)) * 0.1
+    m = (rng.random((T, J)) > 0.1).astype(float)
+    ref = K + rng.normal(size=K.shape) * 0.05
+    for gamma in (0.0, 1.0):
+        Ke, te = estimate_weak_perspective(W, X, m, gamma=gamma, reference=ref, iterations=30)
+
+        def objective(Kc):
+            mw = m[..., None]
+            muW = (mw * W).sum(1) / m.sum(1)[:, None]
+            muX = (mw * X).sum(1) / m.sum(1)[:, None]
+            r = (W - muW[:, None]) - (X - muX[:, None]) @ np.swapaxes(Kc, 1, 2)
+            return (r ** 2 * mw).sum((1, 2)) + gamma ** 2 * J * ((Kc - ref) ** 2).sum((1, 2))
+
+        base = objective(Ke)
+        for _ in range(20):
+            w = rng.normal(size=(T, 3)) * 1e-3
+            Kp = (1 + rng.normal(size=(T, 1, 1)) * 1e-3) * (Ke @ np.swapaxes(_expm_so3(w), 1, 2))
+            assert (objective(Kp) >= base - 1e-9).all()

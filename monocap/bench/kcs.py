@@ -43,7 +43,7 @@ COLUMNS = ["walk35", "jump", "h36m walk", "h36m dir.", "h36m pose", "h36m photo"
 
 METHODS = {
     "KCS (monocap)": lambda W, sk, m: reconstruct_kcs(W, sk, m),
-    "KCS literal Alg. 2 (no bone step)": lambda W, sk, m: reconstruct_kcs(W, sk, m, bone_step=False),
+    "KCS literal Alg. 2 (no bone step)": lambda W, sk, m: reconstruct_kcs(W, sk, m, bone_step=False, gamma=0.0),
     "baseline: mean pose aligned": lambda W, sk, m: reconstruct_mean_pose(W, sk, m),
     "baseline: mean-pose depth, fitted x/y": lambda W, sk, m: reconstruct_mean_depth(W, sk, m),
     "[10] Bregler 2000, K=3 (monocap)": lambda W, sk, m: reconstruct_bregler(W, sk, m),

@@ -62,7 +62,7 @@ class KCSOptions:
     the others keep the function's defaults."""
     lam: float = option(0.05, "nuclear-norm weight", type=non_negative)
     iterations: int = option(24, "camera/shape alternations (the iterate whose bone lengths vary least is kept)", type=count)
-    gamma: float = option(0.0, "camera flip regulariser, Eq. 4.12", type=non_negative)
+    gamma: float = option(0.3, "camera flip regulariser, Eq. 4.12 (0 = off, as in Algorithm 2)", type=non_negative)
     length_slack: float = option(0.2, "softness of the bone-length constraint", type=non_negative)
     knee_weight: float = option(1.0, "weight of 'knees and elbows do not bend backwards' (and 'the shoulders face the way the hips do') in the depth signs (0 = off)",
                                 type=non_negative)
@@ -79,7 +79,7 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
                     iterations: int = 24, svt_iterations: int = 20, bone_step: bool = True,
                     length_slack: float = 0.2, sign_prior: float = 0.01, knee_weight: float = 1.0,
                     camera_regime: str = "auto",
-                    extra_weight: float = 0.2, gamma: float = 0.0, noise_smooth: float = 2000.0, tol: float = 0.0,
+                    extra_weight: float = 0.2, gamma: float = 0.3, noise_smooth: float = 2000.0, tol: float = 0.0,
                     denoise: bool = True, keep_best: int | None = 6, verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints with the KCS method (Algorithm 2).
 
@@ -120,7 +120,12 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             or ``"auto"``: decided from the first camera fit (:func:`scale_regime`).
         extra_weight: weight of the length constancy of the skeleton's ``extra_bones`` (rigid
             links outside the tree, Sec. 4.2.6.3; their length need not be known).
-        gamma: camera flip regulariser (Eq. 4.12), 0 = off.
+        gamma: camera flip regulariser (Eq. 4.12; the cameras of neighbouring frames stay close), 0 =
+            off (Algorithm 2's camera step).  Chosen on the first walks of the 24 CMU subjects other than
+            35, paths 0 and 1, clean / 10 % missing / 5 % noise (24 iterations): 0: 24.19 / 30.12 / 38.55
+            mm, 0.1: 23.14 / - / 38.62, 0.3: 22.67 / 26.74 / 39.19, 0.5: 22.84 / - / 39.05, 1: 22.94 / - /
+            39.08; checked on their second walks, paths 2 and 3 (the 11 subjects with two): 0 -> 0.3 28.08 -> 27.41,
+            34.54 -> 31.00, 44.51 -> 43.89.
         noise_smooth: shape step, weight of a temporal second-difference penalty on the bone
             deformations per unit of ``(estimated noise / 2D spread)^2``, so it is negligible on
             clean input (noise ~0.1 px) and about 1 (the data term's scale) at 5 % noise; 0 = off.

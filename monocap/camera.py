@@ -59,13 +59,15 @@ def _skew(v: np.ndarray) -> np.ndarray:
 
 
 def _expm_so3(w: np.ndarray) -> np.ndarray:
-    th = np.linalg.norm(w, axis=-1)[..., None, None]
+    """Rodrigues' formula ``I + A [w]x + B [w]x^2`` with ``[w]x^2 = w w^T - |w|^2 I``."""
+    th2 = (w ** 2).sum(-1)[..., None, None]
+    th = np.sqrt(th2)
     K = _skew(w)
     small = th < 1e-12
     th_ = np.where(small, 1.0, th)
     A = np.where(small, 1.0, np.sin(th_) / th_)
     B = np.where(small, 0.5, (1 - np.cos(th_)) / th_ ** 2)
-    return np.eye(3) + A * K + B * (K @ K)
+    return np.eye(3) + A * K + B * (w[..., :, None] * w[..., None, :] - th2 * np.eye(3))
 
 
 def _gauss_newton(Wc: np.ndarray, Xc: np.ndarray, mw: np.ndarray, R: np.ndarray, s: np.ndarray, iterations: int,
@@ -92,23 +94,36 @@ def _gauss_newton(Wc: np.ndarray, Xc: np.ndarray, mw: np.ndarray, R: np.ndarray,
         Ym = Y * mw
         M = np.swapaxes(Ym, 1, 2) @ Y                    # (T, 3, 3) sum_j m_j y_j y_j^T
         N = np.swapaxes(Wm, 1, 2) @ Y - s[:, None, None] * M[:, :2]   # (T, 2, 3) sum_j m_j rho_j y_j^T
-        s2, z = s ** 2, np.zeros(T)
-        H = np.stack([np.stack([s2 * M[:, 2, 2], z, -s2 * M[:, 0, 2], -s * M[:, 1, 2]], -1),
-                      np.stack([z, s2 * M[:, 2, 2], -s2 * M[:, 1, 2], s * M[:, 0, 2]], -1),
-                      np.stack([-s2 * M[:, 0, 2], -s2 * M[:, 1, 2], s2 * (M[:, 0, 0] + M[:, 1, 1]), z], -1),
-                      np.stack([-s * M[:, 1, 2], s * M[:, 0, 2], z, M[:, 0, 0] + M[:, 1, 1]], -1)], -2)
-        g = np.stack([-s * N[:, 1, 2], s * N[:, 0, 2], s * (N[:, 1, 0] - N[:, 0, 1]), N[:, 0, 0] + N[:, 1, 1]], -1)
+        s2 = s ** 2
+        H = np.zeros((T, 4, 4))
+        H[:, 0, 0] = H[:, 1, 1] = s2 * M[:, 2, 2]
+        H[:, 0, 2] = H[:, 2, 0] = -s2 * M[:, 0, 2]
+        H[:, 0, 3] = H[:, 3, 0] = -s * M[:, 1, 2]
+        H[:, 1, 2] = H[:, 2, 1] = -s2 * M[:, 1, 2]
+        H[:, 1, 3] = H[:, 3, 1] = s * M[:, 0, 2]
+        H[:, 3, 3] = M[:, 0, 0] + M[:, 1, 1]
+        H[:, 2, 2] = s2 * H[:, 3, 3]
+        g = np.empty((T, 4))
+        g[:, 0] = -s * N[:, 1, 2]
+        g[:, 1] = s * N[:, 0, 2]
+        g[:, 2] = s * (N[:, 1, 0] - N[:, 0, 1])
+        g[:, 3] = N[:, 0, 0] + N[:, 1, 1]
         if gamma > 0 and ref is not None:
             # d(exp([w]) R)/dw_k = [e_k]x R, so the rows (k1, k2) of K = s R_{1:2} move by s (0, -r3), s (r3, 0),
             # s (-r2, r1) and, with s, (r1, r2): orthonormal directions, J_K^T J_K = diag(s^2, s^2, 2 s^2, 2)
             dK = ref - s[:, None, None] * R[:, :2]                                   # (T, 2, 3)
             r1, r2, r3 = R[:, 0], R[:, 1], R[:, 2]
             d0, d1 = dK[:, 0], dK[:, 1]
-            H = H + lam * np.stack([s2, s2, 2 * s2, np.full(T, 2.0)], -1)[:, :, None] * np.eye(4)
-            g = g + lam * np.stack([-s * (r3 * d1).sum(-1), s * (r3 * d0).sum(-1),
-                                    s * ((r1 * d1).sum(-1) - (r2 * d0).sum(-1)),
-                                    (r1 * d0).sum(-1) + (r2 * d1).sum(-1)], -1)
-        delta = np.linalg.solve(H + 1e-9 * np.eye(4), g[..., None])[..., 0]
+            H[:, 0, 0] += lam * s2
+            H[:, 1, 1] += lam * s2
+            H[:, 2, 2] += 2 * lam * s2
+            H[:, 3, 3] += 2 * lam
+            g[:, 0] -= lam * s * (r3 * d1).sum(-1)
+            g[:, 1] += lam * s * (r3 * d0).sum(-1)
+            g[:, 2] += lam * s * ((r1 * d1).sum(-1) - (r2 * d0).sum(-1))
+            g[:, 3] += lam * ((r1 * d0).sum(-1) + (r2 * d1).sum(-1))
+        H[:, range(4), range(4)] += 1e-9
+        delta = np.linalg.solve(H, g[..., None])[..., 0]
         R = _expm_so3(delta[:, :3]) @ R
         s = s + delta[:, 3]
         if np.abs(delta).max() < 1e-10:

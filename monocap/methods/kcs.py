@@ -61,8 +61,8 @@ class KCSOptions:
     """The options of :func:`reconstruct_kcs` a user sets (``monocap reconstruct --method kcs``);
     the others keep the function's defaults."""
     lam: float = option(0.05, "nuclear-norm weight", type=non_negative)
-    iterations: int = option(24, "camera/shape alternations (the iterate whose bone lengths vary least is kept)", type=count)
-    gamma: float = option(0.3, "camera flip regulariser, Eq. 4.12 (0 = off, as in Algorithm 2)", type=non_negative)
+    iterations: int = option(22, "camera/shape alternations (the iterate whose bone lengths vary least is kept)", type=count)
+    gamma: float = option(0.3, "camera flip regulariser, Eq. 4.12 (0 = off, as in Algorithm 2; with a varying image scale only in the first camera fit)", type=non_negative)
     length_slack: float = option(0.2, "softness of the bone-length constraint", type=non_negative)
     knee_weight: float = option(1.0, "weight of 'knees and elbows do not bend backwards' (and 'the shoulders face the way the hips do') in the depth signs (0 = off)",
                                 type=non_negative)
@@ -76,7 +76,7 @@ class KCSOptions:
 @single_blas_thread
 def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np.ndarray | None = None, *,
                     initial_pose: np.ndarray | None = None, lam: float = 0.05, noise_lam: float = 20.0,
-                    iterations: int = 24, svt_iterations: int = 20, bone_step: bool = True,
+                    iterations: int = 22, svt_iterations: int = 20, bone_step: bool = True,
                     length_slack: float = 0.2, sign_prior: float = 0.01, knee_weight: float = 1.0,
                     camera_regime: str = "auto",
                     extra_weight: float = 0.2, gamma: float = 0.3, noise_smooth: float = 2000.0, tol: float = 0.0,
@@ -96,11 +96,13 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             :func:`estimate_noise_px`), so noisy input is smoothed more; 0 = fixed ``lam``.
         iterations: outer camera/shape alternations (Algorithm 2 ``while``).  The depth signs keep
             improving long after the reprojection error has settled (depth does not move the 2D), so
-            the default runs 24 (the most that keep 1000 frames within 2 s on one core: 1.7 s) instead
-            of stopping on the reprojection (``tol``); first walk of each of the 24 CMU subjects other
-            than 35, camera paths 0 and 1, PA-MPJPE, clean / 10 % missing / 5 % noise: 10 iterations
-            with the reprojection stop 26.69 / 30.70 / 38.78 mm, 18 without it and ``keep_best`` 25.04 /
-            30.21 / 38.45, 24 24.19 / 30.12 / 38.55, 26 24.07 / 30.00 / 38.57, 40 23.35 / 29.92 / 38.67.
+            the default runs 22 (1000 frames in 1.7-1.9 s on one core; 24 took up to 2.0 s on this
+            shared machine) instead of stopping on the reprojection (``tol``); first walk of each of
+            the 24 CMU subjects other than 35, camera paths 0 and 1, PA-MPJPE, clean / 10 % missing /
+            5 % noise, ``gamma`` 0: 10 iterations with the reprojection stop 26.69 / 30.70 / 38.78 mm,
+            18 without it and ``keep_best`` 25.04 / 30.21 / 38.45, 24 24.19 / 30.12 / 38.55, 26 24.07 /
+            30.00 / 38.57, 40 23.35 / 29.92 / 38.67; with ``gamma`` 0.3: 22 22.83 / 26.44 / 39.09, 24
+            22.67 / 26.74 / 39.19.
             Fewer proximal steps per shape step for more alternations cost at noise and missing joints
             (30 x 10 steps: 24.65 / 33.16 / 44.94).
         svt_iterations: proximal-gradient (SVT) steps per shape step.
@@ -122,10 +124,11 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             links outside the tree, Sec. 4.2.6.3; their length need not be known).
         gamma: camera flip regulariser (Eq. 4.12; the cameras of neighbouring frames stay close), 0 =
             off (Algorithm 2's camera step).  Chosen on the first walks of the 24 CMU subjects other than
-            35, paths 0 and 1, clean / 10 % missing / 5 % noise (24 iterations): 0: 24.19 / 30.12 / 38.55
+            35, paths 0 and 1, clean / 10 % missing / 5 % noise (at 24 iterations): 0: 24.19 / 30.12 / 38.55
             mm, 0.1: 23.14 / - / 38.62, 0.3: 22.67 / 26.74 / 39.19, 0.5: 22.84 / - / 39.05, 1: 22.94 / - /
             39.08; checked on their second walks, paths 2 and 3 (the 11 subjects with two): 0 -> 0.3 28.08 -> 27.41,
-            34.54 -> 31.00, 44.51 -> 43.89.
+            34.54 -> 31.00, 44.51 -> 43.89.  In the ``"varying"`` camera regime only the initial camera
+            fit uses it (see the camera step).
         noise_smooth: shape step, weight of a temporal second-difference penalty on the bone
             deformations per unit of ``(estimated noise / 2D spread)^2``, so it is negligible on
             clean input (noise ~0.1 px) and about 1 (the data term's scale) at 5 % noise; 0 = off.
@@ -275,7 +278,12 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
         history.append(reprojection_rms(Wn, m, X, K, tr) * spread)
 
         # ---- camera step (Eq. 4.50-4.53)
-        K, tr = estimate_weak_perspective(Wn, X, m, init=K, gamma=gamma)
+        # the flip regulariser in the loop only where the image scale is constant (the initial camera fit,
+        # which decides the regime, always has it): with the person moving in depth (Human3.6M) it made
+        # lift's KCS + person fit worse on the training subjects' detections (S1, S5, 4 actions, 4 cameras,
+        # KCS / + fit: without gamma 114.73 / 111.78 mm, with it throughout 113.02 / 114.18, this way
+        # 112.89 / 112.53; without it in the initial fit too 114.69 / 112.33, but the CMU walks lost 0.4 mm)
+        K, tr = estimate_weak_perspective(Wn, X, m, init=K, gamma=gamma if regime in (None, "constant") else 0.0)
         history.append(reprojection_rms(Wn, m, X, K, tr) * spread)
         if bone_step and keep_best is not None and it + 1 >= keep_best:
             lb = np.linalg.norm(X[:, tree_c] - X[:, tree_p], axis=-1)                # (T, b)

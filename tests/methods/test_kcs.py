@@ -66,12 +66,13 @@ def test_second_difference_gradient_matches_finite_differences():
 
 def test_noise_smoothing_helps_on_noisy_walk_and_is_negligible_on_clean():
     """noise_smooth (shape step's temporal penalty, grown with the estimated noise): measured on the
-    demo walk, seeds 0..4, 5 % noise, with the 24 iterations, the kept iterate and the camera flip
-    regulariser (gamma 0.3) of 2026-12-18 (session 28): 42.5 / 38.1 / 38.9 / 37.6 / 43.1 mm without,
-    40.4 / 39.6 / 38.0 / 35.1 / 41.1 with (mean 40.06 -> 38.85; without gamma 39.60 -> 38.08); clean
-    15.9 / 18.0 / 20.4 / 16.5 / 17.3 without, the same to 0.1 mm with.  The per-seed differences are
-    the depth signs' knife edge (a negligible change of the cost flips a leg's sign in a few frames),
-    hence the tolerances: 1 mm clean, 2 mm for one noisy seed (seed 1: +1.5 mm; +1.1 without gamma),
+    demo walk, seeds 0..4, 5 % noise, with the 22 iterations, the kept iterate and the camera flip
+    regulariser (gamma 0.3) of 2026-12-18 (session 28): 41.9 / 38.1 / 38.9 / 37.6 / 43.2 mm without,
+    40.4 / 39.5 / 38.0 / 34.9 / 41.1 with (mean 39.95 -> 38.78; at 24 iterations without gamma 39.60 ->
+    38.08); clean 15.9 / 17.5 / 20.4 / 16.6 / 17.3 without, the same to 0.1 mm with.  The per-seed
+    differences are the depth signs' knife edge (a negligible change of the cost flips a leg's sign in
+    a few frames), hence the tolerances: 1 mm clean, 2 mm for one noisy seed (seed 1: +1.4 mm; +1.1
+    without gamma),
     and the mean gain must hold.  Measured without ``denoise`` (which smooths the 2D first)."""
     X, sk = _walk()
     noisy_gain = []
@@ -256,7 +257,7 @@ def test_kcs_reprojection_decreases_and_matches_the_result(seed):
     assert h[-1] <= h[0] and h[-1] < 0.05 * h[0]
     # the history runs to the iterate returned (the one whose bone lengths vary least, keep_best)
     kept = rec.diagnostics["kept_iteration"]
-    assert 6 <= kept <= rec.diagnostics["iterations"] == 24
+    assert 6 <= kept <= rec.diagnostics["iterations"] == 22
     assert len(h) == 1 + 2 * kept and len(rec.diagnostics["rank"]) == rec.diagnostics["iterations"]
     # the last diagnostic is the RMS reprojection error of the returned poses and cameras
     rms = np.sqrt(((rec.reprojection() - obs.keypoints_2d) ** 2).sum(-1).mean())
@@ -551,8 +552,8 @@ def test_keep_best_returns_the_iterate_whose_bones_vary_least():
     obs = simulate_observations(X, sk, seed=1, occlusion=0.1)
     best = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence)
     last = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, keep_best=None)
-    assert last.diagnostics["kept_iteration"] == last.diagnostics["iterations"] == 24
-    assert best.diagnostics["options"]["keep_best"] == 6 and 6 <= best.diagnostics["kept_iteration"] <= 24
+    assert last.diagnostics["kept_iteration"] == last.diagnostics["iterations"] == 22
+    assert best.diagnostics["options"]["keep_best"] == 6 and 6 <= best.diagnostics["kept_iteration"] <= 22
     assert variation(best) <= variation(last) + 1e-12
     # the literal Algorithm 2 (no bone step) always returns its last iterate
     lit = reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, bone_step=False, iterations=8)

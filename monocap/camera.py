@@ -82,7 +82,6 @@ def _gauss_newton(Wc: np.ndarray, Xc: np.ndarray, mw: np.ndarray, R: np.ndarray,
     T, J, _ = Wc.shape
     ref = None if reference is None else np.asarray(reference, dtype=np.float64)
     lam = gamma ** 2 * J
-    m = mw[..., 0]                                       # (T, J)
     Wm = Wc * mw
     for it in range(iterations):
         if gamma > 0 and ref is None and it == 2:

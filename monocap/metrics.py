@@ -103,7 +103,7 @@ def symmetry_error(poses: ArrayLike, skeleton: Skeleton) -> np.ndarray:
         pairs = skeleton.bone_pairs
         if not pairs:
             raise ValueError(f"skeleton {skeleton.name!r} has no left/right bone pairs for a symmetry error")
-        return sum(np.abs(L[..., a] - L[..., b]) for a, b in pairs) * _M_TO_MM
+        return np.asarray(sum(np.abs(L[..., a] - L[..., b]) for a, b in pairs)) * _M_TO_MM
     out = np.zeros(poses.shape[:-2])
     for a, b, c, d in idx:
         l = np.linalg.norm(poses[..., a, :] - poses[..., b, :], axis=-1)

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..camera import camera_rotation, camera_scale, estimate_weak_perspective, weak_perspective_project
+from ..camera import camera_rotation, camera_scale, estimate_weak_perspective
 from ..skeleton import Skeleton
 from ..errors import InputError
 from ..filters import gaussian_sure

@@ -71,6 +71,8 @@ class KCSOptions:
     bone_step: bool = option(True, "literal Algorithm 2 (no bone-length step)", flag="--no-bone-step")
     denoise: bool = option(True, "no temporal smoothing of noisy 2D (width chosen by SURE; none on clean 2D)",
                            flag="--no-denoise")
+    noise_slack: bool = option(True, "keep the bone-length slack fixed instead of raising it with the estimated 2D noise",
+                               flag="--no-noise-slack")
 
 
 @single_blas_thread
@@ -80,7 +82,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
                     length_slack: float = 0.2, sign_prior: float = 0.01, knee_weight: float = 1.0,
                     camera_regime: str = "auto",
                     extra_weight: float = 0.2, gamma: float = 0.3, noise_smooth: float = 2000.0, tol: float = 0.0,
-                    denoise: bool = True, keep_best: int | None = 6, verbose: bool = False) -> Reconstruction:
+                    denoise: bool = True, noise_slack: bool = True, keep_best: int | None = 6,
+                    verbose: bool = False) -> Reconstruction:
     """Reconstruct a 3D sequence from 2D keypoints with the KCS method (Algorithm 2).
 
     Args:
@@ -144,6 +147,10 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             follows the error best (mean within-walk correlation 0.72 clean, 0.44 at 10 % missing;
             the reprojection error -0.08, the objective of Eq. 4.47 0.20, the 3D acceleration 0.15):
             clean 22.54 mm for the 40th iterate -> 21.52 (best iterate, oracle: 20.87).
+        noise_slack: divide ``length_slack`` by the bone step's weight of the observed 2D, which falls
+            with the estimated noise (``1 / (1 + (sigma / 0.01)^2)``, sigma the 2D noise in the units of
+            the initial pose), so that noisy image-plane lengths drive the depths less; clean 2D is all
+            but unaffected.
         denoise: first smooth each joint's 2D over time with the Gaussian whose width Stein's unbiased
             risk estimate picks for the estimated noise (:func:`monocap.filters.gaussian_sure`; none on
             clean input), and set the noise-dependent weights above from the geometric mean of the
@@ -265,6 +272,17 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             sigma_len = noise_px / spread / float(np.median(s_t))      # 2D noise in the units of X0
             # trust the raw 2D less than the shape step's (denoised) estimate as the noise grows
             obs_weight = 1.0 / (1.0 + (sigma_len / 0.01) ** 2)
+            # and trust the exact lengths less, in the same proportion: the depth sqrt(l^2 - |b_xy|^2)
+            # turns the image-plane noise into depth error (most where a bone is near the image plane),
+            # so the pull towards the shape step's depth grows as 1 / obs_weight.  Chosen on the first
+            # walks of the 24 CMU subjects other than 35 (paths 0-1), 5 % noise: slack fixed 39.09 mm,
+            # x (1 + (sigma / s0)^2) with s0 0.005 / 0.0075 / 0.01 / 0.015 / 0.02: 37.97 / 37.15 / 36.93 /
+            # 36.88 / 37.28, (sigma / 0.01)^4 37.54; checked on the 11 subjects' second walks (paths 2-3)
+            # 43.79 -> 42.42 and on S1/S5's SH detections (KCS / + person fit 113.05 / 112.66 -> 111.94 /
+            # 111.58).  Clean 2D (sigma ~ 0.001) is all but unchanged: 22.83 -> 22.87 (second walks 27.56 ->
+            # 27.86, 10 % missing 26.37 -> 26.58 and 31.13 -> 30.87).
+            if noise_slack:
+                slack = slack / obs_weight
             # the knee rule only where the bone lengths are trusted: with the person moving in depth
             # (perspective, Human3.6M's cameras) enforcing the legs' signs made bench kcs worse
             # (Human3.6M mean 85.5 -> 94.1 mm), and so did the true signs (8 sequences x 2 cameras:
@@ -307,7 +325,8 @@ def reconstruct_kcs(keypoints_2d: np.ndarray, skeleton: Skeleton, confidence: np
             "options": {"lam": lam, "noise_lam": noise_lam, "iterations": iterations,
                         "svt_iterations": svt_iterations, "bone_step": bone_step, "length_slack": length_slack,
                         "sign_prior": sign_prior, "knee_weight": knee_weight, "camera_regime": camera_regime, "extra_weight": extra_weight,
-                        "gamma": gamma, "noise_smooth": noise_smooth, "denoise": denoise, "keep_best": keep_best}}
+                        "gamma": gamma, "noise_smooth": noise_smooth, "denoise": denoise, "noise_slack": noise_slack,
+                        "keep_best": keep_best}}
     return Reconstruction(poses_3d=X, cameras=K_px, translations=t_px, skeleton=skeleton, diagnostics=diag)
 
 

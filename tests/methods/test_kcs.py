@@ -23,7 +23,8 @@ from monocap.methods.baselines import reconstruct_mean_depth, reconstruct_mean_p
 from monocap.methods.kcs import reconstruct_kcs
 from monocap.metrics import bone_length_std, pa_mpjpe
 from monocap.simulate import simulate_observations
-from monocap.skeleton import Skeleton, bone_lengths
+from monocap.io.paths import shared_data_dir
+from monocap.skeleton import Skeleton, bone_lengths, get_skeleton
 
 SEEDS = range(5)
 
@@ -111,6 +112,38 @@ def test_denoise_smooths_noisy_2d_first_and_leaves_clean_2d_alone():
         on, off = (reconstruct_kcs(clean.keypoints_2d, sk, clean.confidence, denoise=d) for d in (True, False))
         np.testing.assert_array_equal(on.poses_3d, off.poses_3d)
         assert not any(on.diagnostics["denoise_sigma_frames"]) and on.diagnostics["options"]["denoise"] is True
+
+
+def test_noise_slack_leaves_clean_2d_alone():
+    """noise_slack (the bone step's pull towards the shape step's depth grown with the estimated 2D
+    noise): on clean 2D the estimated noise is ~0.001 (units of the rest pose), so the slack moves by
+    ~1 %: measured on the demo walk, seeds 0..4, 17.55 mm without, 17.57 with (<= 0.07 mm per seed).
+    At 5 % noise this walk (subject 35) is worse with it, 35.81 -> 36.99 mm (per seed -0.8 .. +3.5);
+    other people's walks are better (the next test)."""
+    X, sk = _walk()
+    for seed in range(3):
+        clean = simulate_observations(X, sk, seed=seed)
+        on, off = (reconstruct_kcs(clean.keypoints_2d, sk, clean.confidence, noise_slack=f) for f in (True, False))
+        assert abs(float(pa_mpjpe(on.poses_3d, X).mean() - pa_mpjpe(off.poses_3d, X).mean())) < 0.3
+        assert on.diagnostics["options"]["noise_slack"] is True and off.diagnostics["options"]["noise_slack"] is False
+
+
+@pytest.mark.skipif(not ((_d := shared_data_dir()) and (_d / "cmu" / "bvh").exists()), reason="needs ../shared/data/cmu/bvh")
+def test_noise_slack_helps_at_5_percent_noise_on_other_people():
+    """Measured on the first walk of the first 8 CMU subjects other than 35 (camera path 0, 5 % noise):
+    without 50.04 / 36.29 / 57.86 / 48.44 / 48.03 / 36.46 / 49.77 / 45.90 mm, with 46.99 / 36.57 / 57.72 /
+    51.01 / 44.83 / 33.93 / 36.11 / 44.95 (mean 46.60 -> 44.01).  Per walk it goes either way (the depth
+    signs' knife edge), so the mean gain is what must hold."""
+    from monocap.bench.common import subject_walks
+    walks = subject_walks()
+    sk = get_skeleton("h36m17")
+    gains = []
+    for subject in [t for t in sorted(walks) if t != "35"][:8]:
+        P = walks[subject][sorted(walks[subject])[0]]
+        obs = simulate_observations(P, sk, seed=0, noise_pct=5.0)
+        on, off = (reconstruct_kcs(obs.keypoints_2d, sk, obs.confidence, noise_slack=f) for f in (True, False))
+        gains.append(float(pa_mpjpe(off.poses_3d, P).mean() - pa_mpjpe(on.poses_3d, P).mean()))
+    assert np.mean(gains) > 1.0, gains
 
 
 # ---------------------------------------------------------------------------------- CMU walk

@@ -27,6 +27,9 @@ from monocap.io.paths import shared_data_dir
 from monocap.skeleton import Skeleton, bone_lengths, get_skeleton
 
 SEEDS = range(5)
+#: the CMU BVH walks of ../shared/data (None without the data folder)
+_DATA = shared_data_dir()
+_CMU_BVH = _DATA / "cmu" / "bvh" if _DATA is not None else None
 
 
 _walk = demo_walk   # (poses (90, 17, 3) metres, h36m17 skeleton) of the embedded CMU 35_01 walk
@@ -117,7 +120,8 @@ def test_denoise_smooths_noisy_2d_first_and_leaves_clean_2d_alone():
 def test_noise_slack_leaves_clean_2d_alone():
     """noise_slack (the bone step's pull towards the shape step's depth grown with the estimated 2D
     noise): on clean 2D the estimated noise is ~0.001 (units of the rest pose), so the slack moves by
-    ~1 %: measured on the demo walk, seeds 0..4, 17.55 mm without, 17.57 with (<= 0.07 mm per seed).
+    ~1 %: measured on the demo walk, seeds 0..4, 17.55 mm without, 17.57 with (<= 0.07 mm per seed;
+    the test runs seeds 0..2).
     At 5 % noise this walk (subject 35) is worse with it, 35.81 -> 36.99 mm (per seed -0.8 .. +3.5);
     other people's walks are better (the next test)."""
     X, sk = _walk()
@@ -128,7 +132,7 @@ def test_noise_slack_leaves_clean_2d_alone():
         assert on.diagnostics["options"]["noise_slack"] is True and off.diagnostics["options"]["noise_slack"] is False
 
 
-@pytest.mark.skipif(not ((_d := shared_data_dir()) and (_d / "cmu" / "bvh").exists()), reason="needs ../shared/data/cmu/bvh")
+@pytest.mark.skipif(_CMU_BVH is None or not _CMU_BVH.exists(), reason="needs ../shared/data/cmu/bvh")
 def test_noise_slack_helps_at_5_percent_noise_on_other_people():
     """Measured on the first walk of the first 8 CMU subjects other than 35 (camera path 0, 5 % noise):
     without 50.04 / 36.29 / 57.86 / 48.44 / 48.03 / 36.46 / 49.77 / 45.90 mm, with 46.99 / 36.57 / 57.72 /

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from monocap.methods.pca.basis import load_basis
+from monocap.methods.pca.basis import load_basis, mirror_poses
 from monocap.cli import main
 from monocap.data import demo_walk
 from monocap.io.npz import load_monocap_npz, save_monocap_npz
@@ -85,6 +85,16 @@ def test_basis_fit_then_reconstruct(walk_input, capsys):
     assert main(["basis", "fit", str(train), "-k", "12", "--prior", "1e-4", "-o", str(d / "wide.npz")]) == 0
     assert "k=12, prior 0.0001" in capsys.readouterr().out
     assert load_basis(d / "wide.npz").prior == 1e-4
+    # the walk-wide recipe's balance (file-name prefix = CMU subject) and mirror images
+    for name, part in (("07_01.npz", P[:50]), ("07_02.npz", P[50:]), ("08_01.npz", P[::2])):
+        save_monocap_npz(d / name, poses_3d=part, skeleton=sk, fps=30.0)
+    files = [str(d / n) for n in ("07_01.npz", "07_02.npz", "08_01.npz")]
+    assert main(["basis", "fit", *files, "-k", "6", "--balance", "prefix", "--mirror", "-o", str(d / "bal.npz")]) == 0
+    assert "2 group(s) weighed the same, mirrored" in capsys.readouterr().out
+    bal = load_basis(d / "bal.npz")
+    np.testing.assert_allclose(bal.mean, mirror_poses(bal.mean, sk), atol=1e-12)
+    assert main(["basis", "fit", *files, "-k", "6", "-o", str(d / "unbal.npz")]) == 0
+    assert np.abs(load_basis(d / "unbal.npz").mean - bal.mean).max() > 1e-3
     assert main(["reconstruct", str(inp), "--method", "pca", "--basis", str(d / "wide.npz"), "-o", str(d / "w.npz")]) == 0
     assert main(["reconstruct", str(inp), "--method", "pca", "--basis", str(d / "wide.npz"), "--prior", "0",
                  "-o", str(d / "w0.npz")]) == 0

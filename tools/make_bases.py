@@ -14,9 +14,9 @@ Y up), from the CMU data in ../shared/data/cmu:
 * jump: cmu/positions/{train,test}/jumping except train/jumping_1 (= 13_11, the benchmark trial).
 * walk-styles: the walk basis's trials grouped by subject, one k-basis per subject, plus the pooled
   walk basis (named "all").
-* walk-wide: the walk basis's trials with k = 30 base poses and the coefficient prior WIDE_PRIOR
-  (monocap.methods.pca.basis): the form that transfers to people the basis never saw
-  (docs/bench_unseen.md).
+* walk-wide: the walk basis's trials with k = 30 base poses and the coefficient prior WIDE_PRIOR, every
+  subject weighing the same and every pose also mirrored left-right (monocap.methods.pca.basis.fit_wide_basis):
+  the form that transfers to people the basis never saw (docs/bench_unseen.md).
 
 CMU data: free for all uses (mocap.cs.cmu.edu, NSF EIA-0196217).
 
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from monocap.methods.pca.basis import WIDE_PRIOR, fit_basis, save_basis
+from monocap.methods.pca.basis import fit_basis, fit_wide_basis, save_basis
 from monocap.methods.pca.styles import fit_style_bases, save_style_bases
 from monocap.io.bvh import read_bvh
 from monocap.skeleton import convert, get_skeleton
@@ -58,7 +58,6 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", default=str(Path(__file__).resolve().parents[1] / ".." / "shared" / "data"))
     ap.add_argument("-k", type=int, default=6)
-    ap.add_argument("--wide-k", type=int, default=30, help="base poses of walk-wide")
     ap.add_argument("-o", "--outdir", default=str(Path(__file__).resolve().parents[1] / "monocap" / "data"))
     args = ap.parse_args()
     sk = get_skeleton("h36m17")
@@ -72,9 +71,11 @@ def main() -> None:
         print(f"wrote {out} ({out.stat().st_size / 1024:.1f} KB): {len(items)} sequences, {n} poses at 30 Hz, "
               f"k={b.k}, {100 * b.explained_variance.sum() / b.total_variance:.1f} % of the variance")
         if name == "walk":
-            wide = fit_basis([p for _, p in items], sk, args.wide_k, sources=[s for s, _ in items], prior=WIDE_PRIOR)
+            wide = fit_wide_basis([p for _, p in items], sk, [s.split("_")[0] for s, _ in items],
+                                  sources=[s for s, _ in items])
             out = save_basis(wide, Path(args.outdir) / "basis_walk_wide.npz")
             print(f"wrote {out} ({out.stat().st_size / 1024:.1f} KB): walk-wide, k={wide.k}, prior {wide.prior:g}, "
+                  f"{len({s.split('_')[0] for s, _ in items})} subjects weighed the same, mirrored, "
                   f"{100 * wide.explained_variance.sum() / wide.total_variance:.1f} % of the variance")
             groups: dict[str, list[np.ndarray]] = {}
             for trial, p in items:

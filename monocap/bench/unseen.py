@@ -11,9 +11,10 @@ Rows:
 
 * Sec. 4.1 non-periodic (beta = 3) and periodic with k = 6 base poses: the thesis's form, as shipped;
 * the same with k = 10 (the first 6 components are the k = 6 basis: PCA components are nested);
-* the ``walk-wide`` form: k = 30 with the coefficient prior
-  :data:`~monocap.methods.pca.basis.WIDE_PRIOR` (:mod:`monocap.methods.pca.basis`), started from the
-  KCS reconstruction of the same 2D (``reconstruct_pca``'s ``init="auto"`` for a basis with a prior);
+* the ``walk-wide`` form (:func:`~monocap.methods.pca.basis.fit_wide_basis`): k = 30 with the
+  coefficient prior :data:`~monocap.methods.pca.basis.WIDE_PRIOR`, every training subject weighing the same
+  and every pose also mirrored left-right, started from the KCS reconstruction of the same 2D
+  (``reconstruct_pca``'s ``init="auto"`` for a basis with a prior);
 * ``+ person fit``: the Sec. 4.1 result refined with :func:`monocap.refine.fit_person` (the
   person's own constant bone lengths, a tie to the 2D as strong as its noise allows, a weak pull to
   the basis poses);
@@ -37,7 +38,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from ..methods.pca.basis import WIDE_PRIOR, fit_basis
+from ..methods.pca.basis import fit_basis, fit_wide_basis
 from ..methods.pca.styles import StyleBases, fit_style_bases, reconstruct_pca_styles
 from ..cliargs import OneLineParser, count
 from ..metrics import pa_mpjpe
@@ -66,11 +67,14 @@ ROWS = ("4.1 non-periodic k=6 (thesis, shipped)", "4.1 periodic k=6 (thesis, shi
 OPT_IN_ROWS = ("4.1 styles k=6", "4.1 styles k=6 + person fit")
 
 
-def loso_basis(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 30):
-    """The pose basis for test subject ``subject``: PCA of the walks of every other subject except
-    subject 35 (the shipped ``walk`` basis's recipe without the test subject)."""
-    train = {n: P for t, d in walks.items() if t not in (subject, "35") for n, P in d.items()}
-    return fit_basis(list(train.values()), get_skeleton("h36m17"), k, sources=list(train))
+def loso_basis(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 10):
+    """The pose bases for test subject ``subject`` from the walks of every other subject except subject 35:
+    ``(thesis form, k base poses; walk-wide form)``, the shipped ``walk`` and ``walk-wide`` bases' recipes
+    without the test subject."""
+    train = {n: (t, P) for t, d in walks.items() if t not in (subject, "35") for n, P in d.items()}
+    seqs, groups = [P for _, P in train.values()], [t for t, _ in train.values()]
+    sk = get_skeleton("h36m17")
+    return fit_basis(seqs, sk, k, sources=list(train)), fit_wide_basis(seqs, sk, groups, sources=list(train))
 
 
 def loso_styles(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 6) -> StyleBases:
@@ -81,7 +85,7 @@ def loso_styles(walks: dict[str, dict[str, np.ndarray]], subject: str, k: int = 
 
 
 def _task(item):
-    subject, trial, P, basis, styles, view, cond, rows = item
+    subject, trial, P, (basis, wide), styles, view, cond, rows = item
     sk = get_skeleton("h36m17")
     obs = simulate_observations(P, sk, seed=view, **CONDITIONS[cond])
     W, m = obs.keypoints_2d, obs.confidence
@@ -103,7 +107,7 @@ def _task(item):
     b6 = basis.truncated(6)
     base_fn = {"4.1 non-periodic k=6 (thesis, shipped)": lambda: reconstruct_pca(W, sk, m, basis=b6),
                "4.1 non-periodic k=10": lambda: reconstruct_pca(W, sk, m, basis=basis.truncated(10)),
-               WIDE: lambda: reconstruct_pca(W, sk, m, basis=basis.with_prior(WIDE_PRIOR)),
+               WIDE: lambda: reconstruct_pca(W, sk, m, basis=wide),
                "4.1 styles k=6": lambda: reconstruct_pca_styles(W, sk, m, styles=styles),
                "KCS": lambda: reconstruct_kcs(W, sk, m)}
     for label, fn in base_fn.items():

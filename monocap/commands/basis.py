@@ -26,6 +26,11 @@ def add_parser(sub) -> None:
     q.add_argument("--prior", type=non_negative, default=0.0,
                    help="coefficient prior weight (m^2) stored with the basis, the reconstruction's default "
                         "(default 0 = the thesis; walk-wide: 1e-4)")
+    q.add_argument("--balance", choices=("none", "file", "prefix"), default="none",
+                   help="weigh every file (file) or every group of files whose names share the part before the first "
+                        "'_' (prefix: CMU's subject, 07 in 07_03.bvh) the same, however many poses it has (default none: "
+                        "every pose the same, the thesis; walk-wide: prefix)")
+    q.add_argument("--mirror", action="store_true", help="also use every pose's left-right mirror image (walk-wide does)")
     q.add_argument("--fps", type=positive, default=30.0, help="resample BVH files to this rate (default 30)")
     q.add_argument("--no-align", action="store_true", help="do not turn poses to a canonical heading")
     q.add_argument("-o", "--output", required=True, help="output basis .npz (written atomically)")
@@ -58,10 +63,14 @@ def run(args) -> int:
         raise InputError(f"output {str(out)!r} is one of the inputs; choose another name")
     from ..io.poses3d import read_poses_3d
     seqs = [read_poses_3d(f, skel, args.fps) for f in files]
-    b = fit_basis(seqs, skel, args.k, align=not args.no_align, sources=[f.name for f in files], prior=args.prior)
+    groups = {"none": None, "file": [str(f) for f in files],
+              "prefix": [f.name.split("_")[0] for f in files]}[args.balance]
+    b = fit_basis(seqs, skel, args.k, align=not args.no_align, sources=[f.name for f in files], prior=args.prior,
+                  groups=groups, mirror=args.mirror)
     save_basis(b, out)
     n = sum(len(s) for s in seqs)
-    print(f"basis: {len(files)} file(s), {n} poses, {skel.name}, k={b.k}{f', prior {b.prior:g}' if b.prior else ''} "
+    how = "".join([f", {len(set(groups))} group(s) weighed the same" if groups else "", ", mirrored" if args.mirror else ""])
+    print(f"basis: {len(files)} file(s), {n} poses{how}, {skel.name}, k={b.k}{f', prior {b.prior:g}' if b.prior else ''} "
           f"({100 * b.explained_variance.sum() / b.total_variance:.1f} % of the variance) -> {out}")
     return 0
 

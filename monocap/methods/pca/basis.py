@@ -46,13 +46,15 @@ from ...errors import InputError
 from ...skeleton import Skeleton
 
 __all__ = ["PoseBasis", "fit_basis", "save_basis", "load_basis", "canonical_poses", "SHIPPED_BASES",
-           "check_basis_skeleton", "WIDE_PRIOR"]
+           "check_basis_skeleton", "mirror_poses", "fit_wide_basis", "WIDE_PRIOR", "WIDE_K"]
 
 #: Names of the bases shipped in ``monocap/data`` (``basis_<name>.npz``).
 SHIPPED_BASES = ("walk", "run", "jump", "walk-wide")
 #: Coefficient prior weight (m^2) of the shipped wide basis (``walk-wide``: k = 30), chosen on
 #: other subjects' walks (module docstring; docs/bench_unseen.md).
 WIDE_PRIOR = 1e-4
+#: Base poses of the shipped wide basis.
+WIDE_K = 30
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,7 +166,8 @@ def canonical_poses(poses: np.ndarray, skeleton: Skeleton) -> np.ndarray:
 
 
 def fit_basis(sequences: Sequence[np.ndarray] | np.ndarray, skeleton: Skeleton, k: int, *, align: bool = True,
-              sources: Sequence[str] = (), prior: float = 0.0) -> PoseBasis:
+              sources: Sequence[str] = (), prior: float = 0.0, groups: Sequence[str] | None = None,
+              mirror: bool = False) -> PoseBasis:
     """PCA pose basis of training poses (Sec. 4.1.6.1).
 
     Args:
@@ -176,6 +179,13 @@ def fit_basis(sequences: Sequence[np.ndarray] | np.ndarray, skeleton: Skeleton, 
         sources: labels stored with the basis.
         prior: coefficient prior weight stored with the basis (m^2; 0 = the thesis; the shipped
             ``walk-wide`` basis: k = 30 with :data:`WIDE_PRIOR`).
+        groups: one label per sequence (e.g. the person); every group then weighs the same in the
+            mean and the covariance, however many poses it has (each pose ``1 / (groups x its group's
+            poses)``).  None = every pose the same (the thesis), which lets the person with the longest
+            recordings shape the basis.
+        mirror: also use every pose's left-right mirror image (X negated, the skeleton's left and right
+            joints swapped), so that the basis holds each asymmetry of gait on both sides.  The shipped
+            ``walk-wide`` basis uses both (:data:`WIDE_RECIPE`).
     Returns:
         a :class:`PoseBasis` with ``min(k, n_poses - 1, 3J)`` components; with ``prior`` > 0 also
         at most as many as have non-zero variance.
@@ -208,10 +218,21 @@ def fit_basis(sequences: Sequence[np.ndarray] | np.ndarray, skeleton: Skeleton, 
         raise InputError("fit_basis: need at least 2 training poses")
     r0 = skeleton.root
     P = canonical_poses(P, skeleton) if align else P - P[:, r0:r0 + 1]
-    mean = P.mean(0)
-    D = (P - mean).reshape(len(P), -1)
-    # eigen-decomposition of the small 3J x 3J covariance (fast for many poses)
-    cov = D.T @ D / (len(P) - 1)
+    if mirror:
+        P = np.concatenate([P, mirror_poses(P, skeleton)])
+    if groups is None:
+        mean = P.mean(0)
+        D = (P - mean).reshape(len(P), -1)
+        # eigen-decomposition of the small 3J x 3J covariance (fast for many poses)
+        cov = D.T @ D / (len(P) - 1)
+    else:
+        w = _pose_weights([len(a) for a in arrs], groups)
+        w = np.concatenate([w, w]) if mirror else w
+        w = w / w.sum()
+        mean = (w @ P.reshape(len(P), -1)).reshape(J, 3)
+        D = (P - mean).reshape(len(P), -1)
+        # the weighted sample covariance (Bessel's correction for reliability weights: n / (n - 1) when equal)
+        cov = (D * w[:, None]).T @ D / max(1.0 - float(w @ w), 1e-12)
     ev, V = np.linalg.eigh(cov)
     order = np.argsort(ev)[::-1]
     ev, V = np.maximum(ev[order], 0.0), V[:, order]
@@ -223,6 +244,41 @@ def fit_basis(sequences: Sequence[np.ndarray] | np.ndarray, skeleton: Skeleton, 
     sgn = np.sign(comps[np.arange(kk), np.abs(comps).argmax(1)])
     comps = comps * sgn[:, None]
     return PoseBasis(mean, comps.reshape(kk, J, 3), ev[:kk], skeleton, tuple(sources), float(ev.sum()), prior)
+
+
+def fit_wide_basis(sequences: Sequence[np.ndarray], skeleton: Skeleton, groups: Sequence[str],
+                   sources: Sequence[str] = ()) -> PoseBasis:
+    """The ``walk-wide`` form of :func:`fit_basis`, made for people the basis never saw: :data:`WIDE_K`
+    base poses, the coefficient prior :data:`WIDE_PRIOR`, every person (``groups``, one label per
+    sequence) weighing the same and every pose also mirrored left-right (docs/bench_unseen.md)."""
+    return fit_basis(sequences, skeleton, WIDE_K, sources=sources, prior=WIDE_PRIOR, groups=groups, mirror=True)
+
+
+def mirror_poses(poses: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """Left-right mirror images ``(..., J, 3)`` of poses: X negated and the skeleton's left and right
+    joints swapped (a canonical pose, hip line on +X, stays canonical); InputError for a skeleton
+    without left/right pairs."""
+    if not skeleton.left:
+        raise InputError(f"skeleton {skeleton.name!r} has no left/right joint pairs to mirror; fit without mirror")
+    idx = np.arange(skeleton.num_joints)
+    idx[list(skeleton.left)] = skeleton.right
+    idx[list(skeleton.right)] = skeleton.left
+    Q = np.array(poses, dtype=np.float64)[..., idx, :]
+    Q[..., 0] *= -1.0
+    return Q
+
+
+def _pose_weights(lengths: Sequence[int], groups: Sequence[str] | None) -> np.ndarray:
+    """Per-pose weights (unnormalised) of :func:`fit_basis`: 1 each, or ``1 / n_group`` with ``groups``."""
+    if groups is None:
+        return np.ones(int(sum(lengths)))
+    groups = [str(g) for g in groups]
+    if len(groups) != len(lengths):
+        raise InputError(f"fit_basis: groups has {len(groups)} labels for {len(lengths)} sequences; give one per sequence")
+    n: dict[str, int] = {}
+    for g, t in zip(groups, lengths):
+        n[g] = n.get(g, 0) + int(t)
+    return np.concatenate([np.full(int(t), 1.0 / n[g]) for g, t in zip(groups, lengths)])
 
 
 def check_basis_skeleton(basis: PoseBasis, skeleton: Skeleton, what: str = "input") -> None:

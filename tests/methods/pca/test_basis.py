@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from monocap.methods.pca.basis import (SHIPPED_BASES, WIDE_PRIOR, PoseBasis, canonical_poses, check_basis_skeleton, fit_basis, load_basis,
-                           save_basis)
+                                      mirror_poses, save_basis)
 from monocap.data import demo_walk
 from monocap.geometry import rotation_y
 from monocap.errors import InputError
@@ -51,6 +51,51 @@ def test_canonical_heading_removes_rotation_about_vertical():
     b1, b2 = fit_basis([P], sk, 4), fit_basis([turned], sk, 4)
     np.testing.assert_allclose(b1.mean, b2.mean, atol=1e-10)
     np.testing.assert_allclose(b1.components, b2.components, atol=1e-8)
+
+
+def test_groups_weigh_the_same_whatever_their_poses():
+    P, sk = demo_walk()
+    a, b = P[:60], P[60:]
+    # a group's weight does not depend on how many poses it has: repeating one sequence changes nothing
+    g1 = fit_basis([a, b], sk, 5, groups=["x", "y"])
+    g2 = fit_basis([a, a, a, b], sk, 5, groups=["x", "x", "x", "y"])
+    np.testing.assert_allclose(g1.mean, g2.mean, atol=1e-12)
+    # (the variances up to Bessel's correction, which counts the repeated poses: 1 - sum w^2)
+    np.testing.assert_allclose(g1.explained_variance, g2.explained_variance, rtol=2e-2)
+    np.testing.assert_allclose(g1.explained_variance / g1.explained_variance.sum(),
+                               g2.explained_variance / g2.explained_variance.sum(), rtol=1e-8)
+    np.testing.assert_allclose(np.abs(g1.components), np.abs(g2.components), atol=1e-6)
+    # without groups the repeated sequence pulls the mean towards it; with one group per pose the weights are equal
+    u = fit_basis([a, a, a, b], sk, 5)
+    assert np.abs(u.mean - g1.mean).max() > 1e-3
+    np.testing.assert_allclose(u.mean, canonical_poses(np.concatenate([a, a, a, b]), sk).mean(0), atol=1e-12)
+    one = fit_basis([a, b], sk, 5, groups=["x", "x"])
+    ref = fit_basis([a, b], sk, 5)
+    np.testing.assert_allclose(one.mean, ref.mean, atol=1e-12)
+    np.testing.assert_allclose(one.explained_variance, ref.explained_variance, rtol=1e-9)
+    with pytest.raises(InputError, match="one per sequence"):
+        fit_basis([a, b], sk, 5, groups=["x"])
+
+
+def test_mirror_adds_the_mirror_images():
+    P, sk = demo_walk()
+    M = mirror_poses(canonical_poses(P, sk), sk)
+    # a mirror image of a canonical pose is canonical (hip line on +X) and mirroring twice is the identity
+    hip = M[:, sk.index("LHip")] - M[:, sk.index("RHip")]
+    assert np.all(hip[:, 0] > 0)
+    np.testing.assert_allclose(mirror_poses(M, sk), canonical_poses(P, sk), atol=1e-12)
+    b = fit_basis([P], sk, 6, mirror=True)
+    ref = fit_basis([P, M], sk, 6)
+    np.testing.assert_allclose(b.mean, ref.mean, atol=1e-12)
+    np.testing.assert_allclose(b.explained_variance, ref.explained_variance, rtol=1e-9)
+    np.testing.assert_allclose(mirror_poses(b.mean, sk), b.mean, atol=1e-12)
+    # each component is symmetric or antisymmetric under the mirror (distinct variances)
+    for c in b.components:
+        mc = mirror_poses(c, sk)
+        assert min(np.abs(mc - c).max(), np.abs(mc + c).max()) < 1e-6
+    chain = Skeleton("chain", ["a", "b", "c"], [-1, 0, 1])
+    with pytest.raises(InputError, match="left/right"):
+        mirror_poses(np.zeros((3, 3)), chain)
 
 
 def test_save_load_round_trip(tmp_path):
@@ -132,11 +177,13 @@ def test_shipped_bases_load_and_match_their_skeleton(name):
 
 def test_shipped_bases_leave_out_the_benchmark_trials():
     assert not any(s.startswith("35_") for s in load_basis("walk").sources)
-    # walk-wide: the walk basis's trials, its first 6 components the walk basis's (PCA is nested)
+    # walk-wide: the walk basis's trials, each subject weighing the same and mirrored (fit_wide_basis), so
+    # its mean is its own mirror image and differs from the walk basis's, whose subjects weigh by their frames
     w, ww = load_basis("walk"), load_basis("walk-wide")
     assert ww.sources == w.sources
-    np.testing.assert_allclose(ww.components[:6], w.components, atol=1e-9)
-    np.testing.assert_allclose(ww.mean, w.mean, atol=1e-12)
+    sk = get_skeleton("h36m17")
+    np.testing.assert_allclose(mirror_poses(ww.mean, sk), ww.mean, atol=1e-12)
+    assert np.abs(mirror_poses(w.mean, sk) - w.mean).max() > 1e-3
     assert not any("jumping_1.npz" in s and "train" in s for s in load_basis("jump").sources)
 
 

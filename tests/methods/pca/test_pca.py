@@ -285,7 +285,8 @@ def test_prior_defaults_to_the_basis_and_can_be_overridden():
 
 def test_wide_basis_beats_the_thesis_basis_on_a_person_neither_saw():
     # demo walk = CMU 35_01; neither shipped walk basis holds a subject-35 trial.  Measured seeds
-    # 0..4, PA-MPJPE mm: walk 27.24 21.62 25.39 28.88 24.98, walk-wide 19.25 13.63 18.34 21.16 17.55
+    # 0..4, PA-MPJPE mm: walk 27.24 21.62 25.39 28.88 24.98, walk-wide 16.94 11.98 14.84 18.47 14.43 (before its
+    # subjects weighed the same and its poses were mirrored: 19.25 13.63 18.34 21.16 17.55)
     for seed in (0, 3):
         P, sk = demo_walk()
         obs = _obs(seed)

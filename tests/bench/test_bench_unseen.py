@@ -15,9 +15,14 @@ def test_the_basis_never_holds_the_test_subject_or_subject_35():
     from monocap.bench.unseen import loso_basis, subject_walks
     walks = subject_walks()
     assert len(walks) >= 20 and "35" in walks
-    b = loso_basis(walks, "08")
-    assert not any(s.startswith(("08_", "35_")) for s in b.sources)
-    assert len(b.sources) == sum(len(d) for t, d in walks.items() if t not in ("08", "35"))
+    b, wide = loso_basis(walks, "08")
+    for basis in (b, wide):
+        assert not any(s.startswith(("08_", "35_")) for s in basis.sources)
+        assert len(basis.sources) == sum(len(d) for t, d in walks.items() if t not in ("08", "35"))
+    # the walk-wide form: k = 30 with the prior, every subject weighing the same, mirrored (its mean symmetric)
+    from monocap.methods.pca.basis import WIDE_K, WIDE_PRIOR, mirror_poses
+    assert (wide.k, wide.prior, b.prior) == (WIDE_K, WIDE_PRIOR, 0.0)
+    np.testing.assert_allclose(mirror_poses(wide.mean, wide.skeleton), wide.mean, atol=1e-12)
     # PCA components are nested: the first 6 of the k = 10 basis span the k = 6 basis
     from monocap.methods.pca.basis import fit_basis
     from monocap.skeleton import get_skeleton

@@ -185,7 +185,7 @@ def fit_basis(sequences: Sequence[np.ndarray] | np.ndarray, skeleton: Skeleton, 
             recordings shape the basis.
         mirror: also use every pose's left-right mirror image (X negated, the skeleton's left and right
             joints swapped), so that the basis holds each asymmetry of gait on both sides.  The shipped
-            ``walk-wide`` basis uses both (:data:`WIDE_RECIPE`).
+            ``walk-wide`` basis uses both (:func:`fit_wide_basis`).
     Returns:
         a :class:`PoseBasis` with ``min(k, n_poses - 1, 3J)`` components; with ``prior`` > 0 also
         at most as many as have non-zero variance.
@@ -260,18 +260,13 @@ def mirror_poses(poses: np.ndarray, skeleton: Skeleton) -> np.ndarray:
     without left/right pairs."""
     if not skeleton.left:
         raise InputError(f"skeleton {skeleton.name!r} has no left/right joint pairs to mirror; fit without mirror")
-    idx = np.arange(skeleton.num_joints)
-    idx[list(skeleton.left)] = skeleton.right
-    idx[list(skeleton.right)] = skeleton.left
-    Q = np.array(poses, dtype=np.float64)[..., idx, :]
+    Q = np.array(poses, dtype=np.float64)[..., skeleton.flip_indices(), :]
     Q[..., 0] *= -1.0
     return Q
 
 
-def _pose_weights(lengths: Sequence[int], groups: Sequence[str] | None) -> np.ndarray:
-    """Per-pose weights (unnormalised) of :func:`fit_basis`: 1 each, or ``1 / n_group`` with ``groups``."""
-    if groups is None:
-        return np.ones(int(sum(lengths)))
+def _pose_weights(lengths: Sequence[int], groups: Sequence[str]) -> np.ndarray:
+    """Per-pose weights (unnormalised) of :func:`fit_basis` with ``groups``: ``1 / n_group`` each."""
     groups = [str(g) for g in groups]
     if len(groups) != len(lengths):
         raise InputError(f"fit_basis: groups has {len(groups)} labels for {len(lengths)} sequences; give one per sequence")
